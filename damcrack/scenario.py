@@ -159,6 +159,8 @@ class SeepageSettings(_Strict):
         0.0, ge=0, le=2, description="sharp model: k_r ramp width as a multiple of the element's vertical extent")
     surface_transition_fraction: float = Field(
         1e-3, ge=0, le=0.1, description="sharp model: width of the k_r ramp centred on psi = 0, as a fraction of the head range")
+    surface_ramp: Literal["smooth", "linear"] = Field(
+        "smooth", description="sharp model: C1 sigmoid with exponential dry tail (default) or the flat-sided linear ramp")
     max_iterations: int = Field(60, ge=1, le=1000)
     tolerance: float = Field(1e-9, gt=0, lt=1e-2)
     linear_solver: Literal["direct", "amg"] = "direct"
@@ -530,9 +532,8 @@ class Uncertain(_Strict):
 class AssessScenario(_Strict):
     title: str = "damcrack assessment"
     section: SeepageScenario
-    reference_adaptive_levels: int = Field(0, ge=0, le=12, description="adaptive levels of the seepage before "
-                                           "the dislocation (a reference; the intact core is the hardest case for "
-                                           "the free-surface solver)")
+    reference_adaptive_levels: Optional[int] = Field(None, ge=0, le=12, description="adaptive levels of the "
+                                                     "seepage before the dislocation (default: the section's own)")
     crack: AssessCrack = AssessCrack()
     fines: FinesSettings = FinesSettings()
     filters: AssessFilters = AssessFilters()

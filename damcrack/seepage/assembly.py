@@ -3,16 +3,24 @@
 Piecewise-linear elements have constant basis gradients, so the element matrix is
 ``A_e k_r,e G K G^T`` and only the element mean of k_r is needed:
 
-* ``MODEL_CUT`` — the sharp free surface (k_r = 1 where psi > 0, eps elsewhere) integrated
-  *exactly* on each triangle. A pure step has a zero derivative on the dry side, which stalls
-  Newton where a wet core drains into a dry, far more permeable filter (an internal seepage
-  face). So the step is regularised as a linear ramp of width delta [m] centred on psi = 0 and
-  the ramp, too, is integrated exactly: with I(q) = mean over the triangle of max(q, 0) (closed
-  form for linear q), f_e = (I(psi + delta/2) - I(psi - delta/2)) / delta -> the wet area fraction
-  as delta -> 0. Centring cancels the O(delta) extra flow of a one-sided ramp. The solver
-  continues delta and eps down to small values (the sharp limit).
-  This is the fixed-mesh form of the classic free-surface problem in which the unsaturated
-  conductivity tends to zero.
+* ``MODEL_CUT`` — the sharp free surface (k_r = 1 where psi > 0, eps elsewhere) on a fixed mesh.
+  A pure step has a zero derivative on the dry side, which stalls Newton where a wet core drains
+  into a dry, far more permeable filter (an internal seepage face). So the step is regularised
+  by a C1 sigmoid of width delta [m] centred on psi = 0 (``smooth_step``: linear in the middle,
+  exponential tails), whose element mean is integrated as a 1D integral over the triangle's
+  distribution of psi (``_smooth_fraction``). Its derivative never vanishes on the dry side,
+  so a film thinner than one element (the filter beside a wet core) is carried at a small k_r
+  in a smooth part of the curve instead of at a kink.
+* ``MODEL_CUT_LINEAR`` — the earlier regularisation, kept as ``surface_ramp = "linear"``: a
+  linear ramp of width delta, integrated exactly: with I(q) = mean over the triangle of
+  max(q, 0) (closed form for linear q), f_e = (I(psi + delta/2) - I(psi - delta/2)) / delta.
+  Its dry side is flat, which makes the default section's cold solve 2-3x slower and the warm
+  starts after refinement fail from about 20,000 nodes.
+
+  For both, centring cancels the O(delta) extra flow of a one-sided ramp, f_e -> the wet area
+  fraction as delta -> 0, and the solver continues delta and eps down to small values (the
+  sharp limit): the fixed-mesh form of the classic free-surface problem in which the
+  unsaturated conductivity tends to zero.
 * ``MODEL_STEP`` / ``MODEL_VG`` — variably saturated (Richards) with the zone's retention
   curve; k_r is averaged by the 3-point edge-midpoint rule (exact for quadratics).
 
@@ -33,6 +41,8 @@ from ..soils.materials import relative_conductivity, effective_saturation
 MODEL_CUT = 0
 MODEL_STEP = 1
 MODEL_VG = 2
+MODEL_CUT_LINEAR = 3
+SHARP_MODELS = (MODEL_CUT, MODEL_CUT_LINEAR)
 
 
 @dataclass
@@ -82,49 +92,6 @@ def build_pattern(points: np.ndarray, triangles: np.ndarray) -> P1Pattern:
     diag = np.searchsorted(uniq, np.arange(n, dtype=np.int64) * (n + 1))
     return P1Pattern(n, t, grads, areas, indptr, indices, inv.reshape(-1, 9).astype(np.int64), diag,
                      urow.astype(np.int64))
-
-
-@njit(cache=True)
-def _cut_fraction(pa, pb, pc):
-    """Wet fraction of a triangle where a linear psi > 0, and its derivatives (node order a, b, c)."""
-    wet = (pa > 0.0) + (pb > 0.0) + (pc > 0.0)
-    if wet == 0:
-        return 0.0, 0.0, 0.0, 0.0
-    if wet == 3:
-        return 1.0, 0.0, 0.0, 0.0
-    if wet == 1:
-        sign = 1.0
-        v = (pa, pb, pc)
-        if pa > 0.0:
-            i = 0
-        elif pb > 0.0:
-            i = 1
-        else:
-            i = 2
-    else:
-        sign = -1.0
-        v = (pa, pb, pc)
-        if pa <= 0.0:
-            i = 0
-        elif pb <= 0.0:
-            i = 1
-        else:
-            i = 2
-    a = v[i]
-    b = v[(i + 1) % 3]
-    c = v[(i + 2) % 3]
-    dab = a - b
-    dac = a - c
-    g = a * a / (dab * dac)
-    dga = (2.0 * a * dab * dac - a * a * (dab + dac)) / (dab * dab * dac * dac)
-    dgb = a * a / (dab * dab * dac)
-    dgc = a * a / (dab * dac * dac)
-    d = np.zeros(3)
-    d[i] = sign * dga
-    d[(i + 1) % 3] = sign * dgb
-    d[(i + 2) % 3] = sign * dgc
-    f = g if sign > 0 else 1.0 - g
-    return f, d[0], d[1], d[2]
 
 
 @njit(cache=True)
@@ -184,11 +151,123 @@ def _cut_fraction(pa, pb, pc, delta):
     return (i1 - i0) / delta, (d1 - d0) / delta
 
 
+# 4-point Gauss-Legendre on [-1, 1]
+_GAUSS_X = np.array([-0.8611363115940526, -0.3399810435848563, 0.3399810435848563, 0.8611363115940526])
+_GAUSS_W = np.array([0.3478548451374538, 0.6521451548625461, 0.6521451548625461, 0.3478548451374538])
+# the exponential tails are cut where they fall below 1/4 exp(-36) ~ 6e-17 (far under any eps)
+_TAIL_LENGTHS = 36.0
+
+
+@njit(cache=True)
+def smooth_step(psi, delta):
+    """The C1 regularised wet indicator of the sharp model and its derivative.
+
+    With lam = delta/4: f = exp((psi + lam)/lam)/4 below -lam, 1/2 + psi/delta on |psi| <= lam,
+    1 - exp(-(psi - lam)/lam)/4 above lam. f(psi) + f(-psi) = 1 (centred: the extra flow above
+    psi = 0 cancels the deficit below, as for the linear ramp), f' = 1/delta on the central part
+    and f' = f/lam on the dry tail, so f' is never zero on the dry side (the linear ramp's flat
+    dry side stalls Newton where a film thinner than one element drains a wet core into a dry,
+    far more permeable filter: the solution sits at the ramp's kink)."""
+    lam = 0.25 * delta
+    if psi < -lam:
+        e = np.exp((psi + lam) / lam)
+        return 0.25 * e, e / delta
+    if psi > lam:
+        e = np.exp(-(psi - lam) / lam)
+        return 1.0 - 0.25 * e, e / delta
+    return 0.5 + psi / delta, 1.0 / delta
+
+
+@njit(cache=True)
+def _smooth_fraction(p0, p1, p2, delta):
+    """Element mean of ``smooth_step`` for a linear psi with nodal values p0, p1, p2, and its
+    derivatives. The mean over the triangle is a 1D integral over the distribution of psi: with
+    sorted values a <= b <= c the density is w(s) = 2 (s - a) / ((c - a)(b - a)) on [a, b] and
+    2 (c - s) / ((c - a)(c - b)) on [b, c] (2 f[a, b, c] of the second antiderivative, Hermite-
+    Genocchi); d mean / d psi_i = integral of f'(s) w(s) <phi_i | psi = s> ds, the mean of node i's
+    basis function on the level segment being linear in s. Integrated by 4-point Gauss on pieces
+    of length lam/2 between the kinks of f' and b: exact on the central part, 1e-11 relative on
+    the exponential tails."""
+    d = np.zeros(3)
+    lam = 0.25 * delta
+    lo_w = -(_TAIL_LENGTHS + 1.0) * lam
+    hi_w = (_TAIL_LENGTHS + 1.0) * lam
+    if max(p0, max(p1, p2)) <= lo_w:
+        return 0.0, d
+    if min(p0, min(p1, p2)) >= hi_w:
+        return 1.0, d
+    vals = np.array([p0, p1, p2])
+    order = np.argsort(vals)
+    a, b, c = vals[order[0]], vals[order[1]], vals[order[2]]
+    ca = c - a
+    if ca <= 1e-12 * lam:  # flat: psi constant over the element
+        f, fp = smooth_step((a + b + c) / 3.0, delta)
+        d[:] = fp / 3.0
+        return f, d
+    ba = b - a
+    cb = c - b
+    # area fraction above the window, where f = 1
+    if hi_w >= c:
+        m = 0.0
+    elif hi_w >= b:
+        m = (c - hi_w) ** 2 / (ca * cb)
+    else:
+        m = 1.0 - (hi_w - a) ** 2 / (ca * ba)
+    lo = max(a, lo_w)
+    hi = min(c, hi_w)
+    piece = 0.5 * lam  # the kinks at +-lam fall on piece ends
+    k0 = int(np.floor(lo / piece))
+    k1 = int(np.ceil(hi / piece))
+    da = 0.0
+    db = 0.0
+    dc = 0.0
+    for k in range(k0, k1):
+        s0 = max(lo, k * piece)
+        s1 = min(hi, (k + 1) * piece)
+        for half in range(2):
+            if half == 0:
+                t0, t1 = s0, min(s1, b)
+                if ba <= 0.0:
+                    continue
+            else:
+                t0, t1 = max(s0, b), s1
+                if cb <= 0.0:
+                    continue
+            if t1 <= t0:
+                continue
+            hw = 0.5 * (t1 - t0)
+            mid = 0.5 * (t0 + t1)
+            for q in range(4):
+                s = mid + hw * _GAUSS_X[q]
+                f, fp = smooth_step(s, delta)
+                on_ac = (s - a) / ca  # position of the level segment's end on edge a-c
+                if half == 0:
+                    w = 2.0 * (s - a) / (ca * ba)
+                    on_ab = (s - a) / ba
+                    pa, pb, pc = 1.0 - 0.5 * (on_ab + on_ac), 0.5 * on_ab, 0.5 * on_ac
+                else:
+                    w = 2.0 * (c - s) / (ca * cb)
+                    on_bc = (s - b) / cb
+                    pa, pb, pc = 0.5 * (1.0 - on_ac), 0.5 * (1.0 - on_bc), 0.5 * (on_bc + on_ac)
+                wq = hw * _GAUSS_W[q] * w
+                m += wq * f
+                da += wq * fp * pa
+                db += wq * fp * pb
+                dc += wq * fp * pc
+    d[order[0]] = da
+    d[order[1]] = db
+    d[order[2]] = dc
+    return m, d
+
+
 @njit(cache=True)
 def element_kr(psi0, psi1, psi2, model, alpha, n_vg, eps, delta):
     """Element mean of k_r and its derivative with respect to the three nodal pressure heads."""
-    if model == MODEL_CUT:
-        f, d = _cut_fraction(psi0, psi1, psi2, delta)
+    if model == MODEL_CUT or model == MODEL_CUT_LINEAR:
+        if model == MODEL_CUT and delta > 0.0:
+            f, d = _smooth_fraction(psi0, psi1, psi2, delta)
+        else:
+            f, d = _cut_fraction(psi0, psi1, psi2, delta)
         return eps + (1.0 - eps) * f, (1.0 - eps) * d[0], (1.0 - eps) * d[1], (1.0 - eps) * d[2]
     sub = 1 if model == MODEL_VG else 0
     # edge midpoints: m0 on (1,2), m1 on (2,0), m2 on (0,1)

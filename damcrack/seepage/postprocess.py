@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .assembly import SHARP_MODELS
 from .solver import SteadySolution
 
 
@@ -89,7 +90,7 @@ def section_discharge(sol: SteadySolution, x0: float) -> float:
         frac = np.where(pa * pb < 0, np.where(pa > 0, pa, pb) / np.abs(pa - pb), (pa + pb > 0).astype(float))
     frac = np.where((pa >= 0) & (pb >= 0), 1.0, np.where((pa <= 0) & (pb <= 0), 0.0, frac))
     eps = prob.eps[hit]
-    kr_line = frac + eps * (1 - frac) if np.all(prob.model[hit] == 0) else sol.kr[hit]
+    kr_line = frac + eps * (1 - frac) if np.all(np.isin(prob.model[hit], SHARP_MODELS)) else sol.kr[hit]
     g = np.einsum("eik,ei->ek", prob.pattern.grads[hit], sol.head[te])
     qx = -np.einsum("ij,ej->ei", np.eye(2), np.einsum("eij,ej->ei", prob.effective_k()[hit], g))[:, 0]
     return float(np.sum(qx * kr_line * length))

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import InputError
 from ..section.mesh import SectionMesh
 from ..soils.materials import conductivity_tensor
-from .assembly import MODEL_CUT, MODEL_STEP, MODEL_VG, P1Pattern, build_pattern
+from .assembly import MODEL_CUT, MODEL_CUT_LINEAR, MODEL_STEP, MODEL_VG, P1Pattern, build_pattern
 
 
 @dataclass
@@ -100,12 +100,11 @@ def build_problem(mesh: SectionMesh, materials: dict, settings) -> SeepageProble
         return np.array([fn(m) for m in zone_mat], float)[mesh.zone]
 
     if settings.model == "sharp":
-        model = np.full(ne, MODEL_CUT, np.int64)
+        model = np.full(ne, MODEL_CUT if settings.surface_ramp == "smooth" else MODEL_CUT_LINEAR, np.int64)
         # dry conductivity = eps * (smallest saturated K in the section), the same in every zone:
         # far below the least permeable saturated zone, and no 1e15 spread across a 1e6 contrast
         kscale = np.sqrt(np.abs(np.linalg.det(kt[mesh.zone]))) * mult
         eps = np.minimum(settings.residual_relative_conductivity * kscale.min() / kscale, 1e-2)
-        delta_sharp = None  # set below from the head range
     else:
         model = np.array([MODEL_VG if m.retention.model == "van_genuchten" else MODEL_STEP for m in zone_mat],
                          np.int64)[mesh.zone]

@@ -223,11 +223,25 @@ def _line_search(evaluate, head, direction, step, base, free, tries: int = 12):
     return step * 2, (head + step * 2 * direction,) + tuple(ev), False
 
 
+# Continuation in (eps, delta): 10 geometric stages. The intermediate stages only have to bring
+# the iterate near the next stage's solution: solving them to 1e-3 instead of 1e-6 halved the cold
+# solve (default section at 5,510 nodes: 80 -> 43 Newton iterations; 48,208 nodes: 102 -> 48).
+CONTINUATION_STAGES = 10
+STAGE_TOLERANCE = 1e-3
+STAGE_STEP_TOLERANCE = 1e-1
+# A warm start after refinement first runs the last 2 stages (delta x 2.9 and x 1.7): the
+# interpolated heads put the new filter nodes beside the wet core in the middle of the k_r
+# ramp, and starting at the target delta stagnated at 21,865 nodes (30 iterations, 8.8e-4) where
+# the two stages converged in 17 iterations.
+WARM_STAGES = 2
+
+
 def _continuation_schedule(target_eps: float, target_delta: float, head_range: float,
-                           stages: int = 10) -> list[tuple[float, float]]:
+                           stages: int | None = None) -> list[tuple[float, float]]:
     """Multipliers of the target (eps, delta), geometric from (1e-2, 0.2 x head range) to (1, 1)."""
     e0 = max(1e-2 / max(target_eps, 1e-300), 1.0)
     d0 = max(0.2 * head_range / max(target_delta, 1e-300), 1.0)
+    stages = CONTINUATION_STAGES if stages is None else stages
     s = np.linspace(1.0, 0.0, stages + 1)[:-1]
     return [(float(e0**t), float(d0**t)) for t in s]
 
@@ -291,8 +305,8 @@ def solve_steady(prob: SeepageProblem, settings=None, head0: np.ndarray | None =
             prob.eps[:] = np.maximum(target_eps, np.minimum(target_eps * e_fac, 1e-2))
             prob.delta[:] = target_delta * d_fac if settings.model == "sharp" else target_delta
             fixed, vals = _fixed_sets(prob, active)
-            head, r, _, its, _ = newton(prob, head, fixed, vals, linear, 1e-6, settings.max_iterations, history,
-                                        step_tol=1e-4)
+            head, r, _, its, _ = newton(prob, head, fixed, vals, linear, STAGE_TOLERANCE, settings.max_iterations,
+                                        history, step_tol=STAGE_STEP_TOLERANCE)
             its_total += its
             if len(seep):
                 active = _update_active(prob, head, r, active)
@@ -301,6 +315,8 @@ def solve_steady(prob: SeepageProblem, settings=None, head0: np.ndarray | None =
 
     if head0 is None:
         head, active, total_it = continuation(head, active, total_it)
+    elif WARM_STAGES:
+        head, active, total_it = continuation(head, active, total_it, last=WARM_STAGES)
     for _outer in range(200):
         fixed, vals = _fixed_sets(prob, active)
         head, r, kr, its, ok = newton(prob, head, fixed, vals, linear, settings.tolerance,

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConvergenceError
-from .assembly import MODEL_CUT, nodal_water_content
+from .assembly import SHARP_MODELS, nodal_water_content
 from .problem import SeepageProblem
 from .solver import LinearSolver, _fixed_sets, _update_active, newton
 
@@ -83,7 +83,7 @@ class Storage:
         psi = head - self.prob.elevation
         th, dth = nodal_water_content(head, self.prob.elevation, self.model, self.alpha, self.n_vg, self.delta,
                                       self.theta_s, self.theta_r)
-        cut = self.model == MODEL_CUT
+        cut = np.isin(self.model, SHARP_MODELS)
         if np.any(cut):
             # sharp model: the specific yield is released through a logistic curve centred on
             # psi = 0 of width delta / 4. Unlike a ramp it has a (exponentially small) slope below
@@ -117,7 +117,7 @@ def solve_transient(prob: SeepageProblem, duration: float, initial_head: np.ndar
     # a wetting front entering dry soil needs a k_r ramp resolved by the mesh (at least one element
     # height), else the dry side has zero derivative and the front stalls node by node
     delta_steady = prob.delta.copy()
-    cut = prob.model == MODEL_CUT
+    cut = np.isin(prob.model, SHARP_MODELS)
     zt = prob.mesh.points[prob.pattern.triangles, 1]
     prob.delta[cut] = np.maximum(prob.delta[cut], np.ptp(zt, axis=1)[cut])
     try:
