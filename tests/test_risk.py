@@ -60,11 +60,24 @@ def test_risk_end_to_end(tmp_path):
     assert sm["samples"] == 3 and sm["failed"] == 0, sm["failures"]
     assert sum(v["count"] for v in sm["verdict_probability"].values()) == 3
     assert (tmp_path / "r" / "risk_samples.nc").exists() and (tmp_path / "r" / "fragility.png").exists()
+    # the live Zarr store holds every finished sample, with the journal's inputs and verdicts
+    import xarray as xr
+
+    from damcrack.risk.store import VERDICT_NAMES
+
+    live = xr.open_zarr(tmp_path / "r" / "samples.zarr", consolidated=False).load()
+    journal = [json.loads((tmp_path / "r" / "samples" / f"{i:05d}.json").read_text()) for i in range(3)]
+    assert [VERDICT_NAMES[int(v)] for v in live["verdict"].values] == [r["verdict"] for r in journal]
+    paths = live.attrs["inputs"]
+    assert np.array_equal(live["inputs"].values, [[r["inputs"][p] for p in paths] for r in journal])
+    assert np.allclose(live["retained_fraction"].values, [r["retained_fraction"] for r in journal])
     # resume: a finished sample is not recomputed
     f = tmp_path / "r" / "samples" / "00001.json"
     mtime = f.stat().st_mtime_ns
     (tmp_path / "r" / "samples" / "00002.json").unlink()
     sm2 = run_risk(scn, tmp_path / "r", 3, "lhs", 0, workers=1, resume=True)
     assert sm2["resumed_samples"] == 2 and f.stat().st_mtime_ns == mtime
+    live = xr.open_zarr(tmp_path / "r" / "samples.zarr", consolidated=False).load()
+    assert (live["verdict"].values >= 0).all()  # rebuilt from the journal, the rerun sample added
     with pytest.raises(InputError, match="drawn with"):
         run_risk(scn, tmp_path / "r", 4, "lhs", 0, workers=1, resume=True)

@@ -2,8 +2,9 @@
 
 Each sample is one ``run_assessment`` on a copy of the scenario with the sampled values; all
 samples share one step cache, so what the uncertain inputs do not touch (typically the seepage) is
-computed once. Per-sample results are written as they finish, one JSON file each (atomic), which
-is the resumable store; ``--resume`` recomputes no finished sample. Failed samples are recorded with
+computed once. Per-sample results are written as they finish, to a journal of one JSON file each
+(atomic; what ``--resume`` reads, so it recomputes no finished sample) and to the live Zarr store
+``samples.zarr`` (``store.py``), which xarray opens while the run goes on. Failed samples are recorded with
 their error. The summary: probability of each verdict with a Wilson 95 % interval, Spearman rank
 correlation of each input with the capture and with the erosion indicator, and a fragility curve
 (probability of progressive erosion against one input, in bins).
@@ -22,8 +23,8 @@ from scipy import stats
 from .. import io
 from ..errors import InputError
 from .sampling import samples, set_parameter
-
-VERDICTS = ("self-sealing", "marginal", "progressive erosion")
+from .store import VERDICT_NAMES as VERDICTS
+from .store import SampleStore
 
 
 def run_sample(scn_json: str, paths: list[str], values: list[float], cache_dir: str, index: int) -> dict:
@@ -128,14 +129,21 @@ def run_risk(scn, out: str | Path, n: int, method: str = "lhs", seed: int = 0, w
     io.write_json(plan_file, plan)
     done = {int(f.stem) for f in store.glob("*.json")}
     todo = [i for i in range(n) if i not in done]
+    live = SampleStore(out / "samples.zarr", n, paths, plan)
+    for f in sorted(store.glob("*.json")):
+        live.write(json.loads(f.read_text()))
+
+    def record(r):
+        io.write_json(store / f"{r['index']:05d}.json", r)  # the journal first: it is what --resume reads
+        live.write(r)
+
     scn_json = scn.model_dump_json()
     cache = str(out / "assess_cache")
     t0 = time.perf_counter()
     if todo:
         # the shared steps (seepage) once, before fanning out, so workers only read them
         first = todo[0]
-        r = run_sample(scn_json, paths, list(x[first]), cache, first)
-        io.write_json(store / f"{first:05d}.json", r)
+        record(run_sample(scn_json, paths, list(x[first]), cache, first))
         todo = todo[1:]
     bar = None
     if progress and todo:
@@ -152,8 +160,7 @@ def run_risk(scn, out: str | Path, n: int, method: str = "lhs", seed: int = 0, w
         try:
             futures = [client.submit(run_sample, scn_json, paths, list(x[i]), cache, i, pure=False) for i in todo]
             for fut in as_completed(futures):
-                r = fut.result()
-                io.write_json(store / f"{r['index']:05d}.json", r)
+                record(fut.result())
                 if bar is not None:
                     bar.update(1)
         finally:
