@@ -11,12 +11,17 @@ from damcrack.seepage.assembly import _positive_part_integral, _smooth_fraction,
 from damcrack.seepage.problem import build_problem
 
 
-def test_positive_part_integral_matches_quadrature():
-    rng = np.random.default_rng(3)
-    u = rng.random((200_000, 2))
+def _uniform_barycentric(rng, count):
+    """Barycentric coordinates of points uniform on a triangle (Monte Carlo reference)."""
+    u = rng.random((count, 2))
     m = u.sum(1) > 1
     u[m] = 1 - u[m]
-    lam = np.column_stack([1 - u.sum(1), u])
+    return np.column_stack([1 - u.sum(1), u])
+
+
+def test_positive_part_integral_matches_quadrature():
+    rng = np.random.default_rng(3)
+    lam = _uniform_barycentric(rng, 200_000)
     for _ in range(6):
         v = rng.standard_normal(3)
         val, d = _positive_part_integral(*v)
@@ -61,10 +66,7 @@ def test_smooth_fraction_matches_closed_forms():
 
 def test_smooth_fraction_matches_quadrature():
     rng = np.random.default_rng(5)
-    u = rng.random((400_000, 2))
-    m = u.sum(1) > 1
-    u[m] = 1 - u[m]
-    lam = np.column_stack([1 - u.sum(1), u])
+    lam = _uniform_barycentric(rng, 400_000)
     for _ in range(4):
         v = rng.normal(0.0, 0.05, 3)
         val, _ = _smooth_fraction(*v, 0.04)
