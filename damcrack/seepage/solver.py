@@ -4,13 +4,15 @@ Method
 ------
 * Unknown: total head H at the P1 nodes; pressure head psi = H - z.
 * Free surface: fixed-mesh formulation, k_r = 1 where psi > 0 and a dry conductivity
-  eps x K_min above (the same in every zone), with a linear ramp of width delta centred on
-  psi = 0 integrated exactly on cut triangles (``assembly``). The phreatic line is the contour
-  psi = 0. Variably saturated runs use the zone's retention curve.
+  eps x K_min above (the same in every zone), regularised over a width delta centred on
+  psi = 0 by a C1 sigmoid with exponential tails (or, ``surface_ramp = "linear"``, a linear
+  ramp integrated exactly; ``assembly``). The phreatic line is the contour psi = 0. Variably
+  saturated runs use the zone's retention curve.
 * Start: the report's straight line from the upstream waterline to the downstream exit —
   saturated below it — gives a first linear solve; then continuation in (eps, delta) from a
   smooth problem to the target, each stage by Newton's method with Armijo backtracking, a
-  Picard fallback direction and a per-node update limit.
+  Picard fallback direction and a per-node update limit. A warm start (after refinement)
+  runs the last ``WARM_STAGES`` stages first.
 * Seepage face (complementarity psi <= 0, outflow >= 0, psi * outflow = 0 on the face): a
   candidate node is *active* (H = z) while water leaves through it; after each converged
   Newton solve, active nodes with inflow are released and inactive nodes with psi > 0 are
