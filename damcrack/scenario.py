@@ -568,9 +568,17 @@ class GrainsGrid(_Strict):
     origin_m: Vec3 = (0.0, 0.0, 0.0)
     boundaries: dict[Literal["x", "y", "z"], tuple[BoundaryName, BoundaryName]] = {}
     inflow_velocity_m_per_s: dict[Literal["x_low", "x_high", "y_low", "y_high", "z_low", "z_high"], Vec3] = {}
+    inflow_profile: dict[Literal["x_low", "x_high", "y_low", "y_high", "z_low", "z_high"],
+                         Literal["uniform", "parabolic"]] = Field(
+        {}, description="'parabolic': the inflow vector times 4 s (1 - s) across each wall-bounded transverse axis "
+                        "(the vector is then the centre-line velocity)")
 
     @model_validator(mode="after")
     def _check(self):
+        for key in self.inflow_profile:
+            axis, side = key.split("_")
+            if self.boundaries.get(axis, ("periodic", "periodic"))[0 if side == "low" else 1] != "inflow":
+                raise ValueError(f"inflow_profile.{key}: that side is not an inflow boundary")
         for n in self.cells:
             if n < 1 or n > 4096:
                 raise ValueError(f"cells: {n} outside 1 to 4096")

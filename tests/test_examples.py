@@ -63,7 +63,8 @@ def test_grains_example_runs(path, tmp_path):
     assert main(["grains", "run", str(path), "--out", str(tmp_path / "o"), "--json", str(tmp_path / "g.json"),
                  "--quiet"]) == 0
     sm = json.loads((tmp_path / "g.json").read_text())
-    assert sm["max_divergence_per_s"] < 1e-8
+    if sm["constraint"] == "exact":  # the report's correction (blend) acts after the projection
+        assert sm["max_divergence_per_s"] < 1e-8
     if "drag_balance_relative_error" in sm:  # particles + walls carry the driving force at steady state
         assert sm["stopped_by"] == "steady"
         assert sm["drag_balance_relative_error"] < 1e-4

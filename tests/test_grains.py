@@ -172,6 +172,50 @@ def test_free_disk_accelerates_within_the_added_mass_bounds(mode):
     assert abs(s.particles.velocity[0, 0]) < 1e-5 * v  # symmetric release: (almost) no sideways drift
 
 
+def test_parabolic_inflow_profile_is_the_discrete_poiseuille_profile():
+    """The inflow face values are U 4 s (1 - s) at the cell centres across the channel, zero
+    transverse velocity on the walls, and the inflow flux is the midpoint sum
+    U H (2/3 + 1/(3 n^2))."""
+    n, h, U = 10, 0.1, 0.3
+    inflow = np.zeros((3, 2, 3))
+    inflow[0, 0, 0] = U
+    g = Grid((6, n, 1), h, boundaries=((INFLOW, OUTFLOW), (WALL, WALL), (PERIODIC, PERIODIC)), inflow_velocity=inflow,
+             inflow_profile={(0, 0): "parabolic"})
+    u = np.full(g.component_shape(0), 7.0)
+    fill_ghosts(g, 0, u)
+    s = (np.arange(n) + 0.5) / n
+    assert np.allclose(u[G, G:G + n, G], U * 4 * s * (1 - s), rtol=0, atol=1e-15)
+    assert u[G, G:G + n, G].sum() * h == pytest.approx(U * n * h * (2 / 3 + 1 / (3 * n * n)), rel=1e-13)
+    v = np.full(g.component_shape(1), 7.0)
+    fill_ghosts(g, 1, v)
+    assert np.all(v[:, G, G] == 0.0) and np.all(v[:, G + n, G] == 0.0)  # the walls
+    with pytest.raises(ValueError, match="not an inflow side"):
+        Grid((6, n, 1), h, boundaries=((INFLOW, OUTFLOW), (WALL, WALL), (PERIODIC, PERIODIC)),
+             inflow_profile={(1, 0): "parabolic"})
+
+
+def test_schafer_turek_cylinder_drag_at_20_cells_per_diameter():
+    """Benchmark 2D-1 (Re = 20) at D/h = 20 with the report's correction: the drag coefficient
+    averaged over the last second measured +3.0 % above the reference 5.5795 (the validation row
+    judges D/h = 40 at 3 %); here a regression bound of 4 % at D/h = 20, a steady mean (two windows
+    agree to 1 %) and a lift far below the drag."""
+    _, sm = run_case(build_case("cylinder-channel", {"cells_per_diameter": 20, "end_time_s": 3.0}))
+    assert sm["drag_coefficient"] == pytest.approx(5.5795, rel=0.04)
+    assert sm["drag_coefficient_previous_window"] == pytest.approx(sm["drag_coefficient"], rel=0.01)
+    assert abs(sm["lift_coefficient"]) < 0.02
+
+
+def test_settling_frame_drag_balances_at_a_lower_reynolds_number():
+    """The disk held in its own frame: the drag grows with Re (at 17.3 it exceeds the buoyant
+    weight; at 8 it is below it)."""
+    fast = run_case(build_case("settling-frame", {"cells_per_diameter": 8, "reynolds": 17.3, "end_time_s": 0.6,
+                                                  "window_s": 0.2}))[1]
+    slow = run_case(build_case("settling-frame", {"cells_per_diameter": 8, "reynolds": 8.0, "end_time_s": 0.6,
+                                                  "window_s": 0.2}))[1]
+    assert slow["drag_over_buoyant_weight"] < 1.0 < fast["drag_over_buoyant_weight"]
+    assert fast["particle_reynolds"] == pytest.approx(17.3)
+
+
 def test_cli_runs_a_canned_case_and_writes_readable_outputs(tmp_path):
     import xarray as xr
 

@@ -9,6 +9,14 @@ builder that turns a scenario into a solver.
 - ``packed-bed``: a random bed of fixed spheres (random sequential addition above porosity 0.66,
   the force-biased random packing below; periodic) driven
   by a body force: permeability, Ergun friction coefficient (Eqs. 57-58), pressure profile.
+- ``cylinder-channel``: the Schäfer & Turek (1996) 2D-1 benchmark: a fixed cylinder, D = 0.1 m,
+  centred at (0.2, 0.2) m in a 2.2 x 0.41 m channel, parabolic inflow of centre-line velocity
+  0.3 m/s, outflow at x = 2.2 m, nu = 1e-3 m^2/s (Re = 20 on the mean velocity 0.2 m/s): drag
+  and lift coefficients, averaged over the last ``window_s`` of the run.
+- ``settling-frame``: the ``settling`` disk held at a given particle Reynolds number in its own
+  frame (walls and inflow moving at -U, outflow below): its steady drag against its buoyant
+  weight tells which falling speed the fluid solver balances, independently of the free-body
+  coupling.
 - ``dkt``: drafting, kissing and tumbling of two disks (Glowinski, Pan, Hesla, Joseph &
   Periaux 2001): d = 0.2 cm in a 2 x 8 cm closed channel, rho_s = 1.01, rho_f = 1 g/cm^3,
   nu = 0.01 cm^2/s, released at rest at (1.0, 6.8) and (0.999, 7.2) cm, with DEM contacts.
@@ -23,11 +31,11 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
-from .grid import BOUNDARY_NAMES, PERIODIC, WALL, Grid
+from .grid import BOUNDARY_NAMES, INFLOW, OUTFLOW, PERIODIC, WALL, Grid
 from .particles import Particles
 from .solver import FluidProperties, Numerics
 
-CASE_NAMES = ("settling", "packed-bed", "cubic-array", "dkt")
+CASE_NAMES = ("settling", "packed-bed", "cubic-array", "dkt", "cylinder-channel", "settling-frame")
 
 
 @dataclass
@@ -52,6 +60,7 @@ class GrainCase:
     gravity: tuple = (0.0, 0.0, 0.0)
     info: dict = field(default_factory=dict)  # case-specific data the diagnostics need
     contacts: object = None  # a contacts.ContactMaterial: DEM contacts sub-stepped in the fluid step
+    initial_velocity: tuple | None = None  # uniform initial fluid velocity [m/s] (default at rest)
 
 
 def _param(params: dict, name: str, default, lo, hi, integer=False):
@@ -219,8 +228,69 @@ def dkt_case(params: dict | None = None) -> GrainCase:
                      info={"diameter": d, "kinematic_viscosity": nu, "offset": offset}, contacts=contacts)
 
 
+def cylinder_channel_case(params: dict | None = None) -> GrainCase:
+    """Schäfer & Turek (1996) benchmark 2D-1 (steady, Re = 20); see the module docstring."""
+    params = dict(params or {})
+    _check_params(params, {"cells_per_diameter", "end_time_s", "window_s", "cfl"}, "cylinder-channel")
+    cpd = _param(params, "cells_per_diameter", 20, 4, 128, integer=True)
+    end = _param(params, "end_time_s", 4.0, 0.01, 100.0)
+    window = _param(params, "window_s", 1.0, 0.0, 100.0)
+    cfl = _param(params, "cfl", 0.5, 0.01, 0.85)
+    if window >= end:
+        raise InputError("parameters.window_s", f"{window} is not shorter than end_time_s = {end}",
+                         f"0 to {end} (exclusive)")
+    d, height, length, u_max = 0.1, 0.41, 2.2, 0.3
+    ny = int(round(height / (d / cpd)))
+    h = height / ny  # the channel height fixes the cell: D/h = cpd to within 1 %
+    nx = int(round(length / h))
+    inflow = np.zeros((3, 2, 3))
+    inflow[0, 0, 0] = u_max
+    grid = Grid((nx, ny, 1), h, boundaries=((INFLOW, OUTFLOW), (WALL, WALL), (PERIODIC, PERIODIC)),
+                inflow_velocity=inflow, inflow_profile={(0, 0): "parabolic"})
+    rho = 1.0
+    particles = Particles([[0.2, 0.2, 0.0]], d / 2, 1.0, True)
+    return GrainCase("cylinder-channel", grid, FluidProperties(rho, rho * 1e-3), particles,
+                     Numerics(cfl=cfl, constraint="blend"), RunControl(end_time=end, output_interval=0.0),
+                     info={"diameter": d, "reference_velocity": 2.0 * u_max / 3.0, "window": window,
+                           "drag_axis": 0, "lift_axis": 1, "drag_sign": 1.0})
+
+
+def settling_frame_case(params: dict | None = None) -> GrainCase:
+    """The ``settling`` disk (2D) held fixed in a stream at its own falling speed; see the module
+    docstring."""
+    params = dict(params or {})
+    _check_params(params, {"cells_per_diameter", "reynolds", "density_ratio", "end_time_s", "window_s", "cfl"},
+                  "settling-frame")
+    cpd = _param(params, "cells_per_diameter", 16, 4, 128, integer=True)
+    reynolds = _param(params, "reynolds", 17.3, 0.01, 200.0)
+    ratio = _param(params, "density_ratio", 1.25, 1.0001, 20.0)
+    end = _param(params, "end_time_s", 1.5, 0.01, 100.0)
+    window = _param(params, "window_s", 0.5, 0.0, 100.0)
+    cfl = _param(params, "cfl", 0.5, 0.01, 0.85)
+    if window >= end:
+        raise InputError("parameters.window_s", f"{window} is not shorter than end_time_s = {end}",
+                         f"0 to {end} (exclusive)")
+    d, width, nu, rho_f = 0.0025, 0.02, 1e-5, 1000.0
+    speed = reynolds * nu / d
+    h = d / cpd
+    above, below = 0.02, 0.06  # the disk's distances to the inflow (top) and outflow (bottom) sides
+    nx, ny = int(round(width / h)), int(round((above + below) / h))
+    inflow = np.zeros((3, 2, 3))
+    inflow[0, 0, 1] = inflow[0, 1, 1] = -speed  # the side walls move past the disk
+    inflow[1, 1, 1] = -speed  # fluid at rest far above the disk enters at -U
+    grid = Grid((nx, ny, 1), h, boundaries=((INFLOW, INFLOW), (OUTFLOW, INFLOW), (PERIODIC, PERIODIC)),
+                inflow_velocity=inflow)
+    particles = Particles([[width / 2, below, 0.0]], d / 2, ratio * rho_f, True)
+    weight = (ratio - 1.0) * rho_f * 9.81 * math.pi * d * d / 4.0  # per unit depth
+    return GrainCase("settling-frame", grid, FluidProperties(rho_f, rho_f * nu), particles,
+                     Numerics(cfl=cfl, constraint="blend"), RunControl(end_time=end, output_interval=0.0),
+                     info={"diameter": d, "reference_velocity": speed, "window": window, "drag_axis": 1,
+                           "lift_axis": 0, "drag_sign": -1.0, "buoyant_weight_per_m": weight},
+                     initial_velocity=(0.0, -speed, 0.0))
+
+
 BUILDERS = {"settling": settling_case, "packed-bed": packed_bed_case, "cubic-array": cubic_array_case,
-            "dkt": dkt_case}
+            "dkt": dkt_case, "cylinder-channel": cylinder_channel_case, "settling-frame": settling_frame_case}
 
 
 def build_case(name: str, params: dict | None = None) -> GrainCase:
@@ -248,7 +318,8 @@ def case_from_scenario(scn) -> GrainCase:
     for key, vec in (g.inflow_velocity_m_per_s or {}).items():
         axis, side = key.split("_")
         inflow["xyz".index(axis), 0 if side == "low" else 1] = vec
-    grid = Grid(tuple(cells), g.spacing_m, tuple(g.origin_m), tuple(boundaries), inflow)
+    profile = {("xyz".index(key[0]), 0 if key.endswith("low") else 1): kind for key, kind in g.inflow_profile.items()}
+    grid = Grid(tuple(cells), g.spacing_m, tuple(g.origin_m), tuple(boundaries), inflow, profile)
     plist = scn.particles
     if plist:
         pos = np.array([list(p.center_m) + [0.0] * (3 - len(p.center_m)) for p in plist])

@@ -35,6 +35,10 @@ class Grid:
 
     ``boundaries[axis] = (low_kind, high_kind)``; ``inflow_velocity[axis][side]`` is the
     prescribed velocity vector [m/s] on an inflow side (zero on walls).
+    ``inflow_profile[(axis, side)] = "parabolic"`` makes that side's velocity the vector times
+    Π_b 4 s_b (1 − s_b) over the transverse axes b bounded by walls (s_b the coordinate across the
+    box, 0 to 1): plane Poiseuille in 2D, the product profile of a square duct in 3D (Schäfer &
+    Turek 1996), so the vector is the centre-line velocity. Default: uniform.
     """
 
     shape: tuple[int, int, int]
@@ -42,6 +46,7 @@ class Grid:
     origin: tuple[float, float, float] = (0.0, 0.0, 0.0)
     boundaries: tuple = ((PERIODIC, PERIODIC),) * 3
     inflow_velocity: np.ndarray = field(default_factory=lambda: np.zeros((3, 2, 3)))
+    inflow_profile: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.shape = tuple(int(n) for n in self.shape)
@@ -53,6 +58,13 @@ class Grid:
                 raise ValueError(f"axis {a}: periodic must be on both sides")
         if self.shape[2] == 1 and self.boundaries[2] != (PERIODIC, PERIODIC):
             raise ValueError("a 2D grid (nz = 1) needs periodic z boundaries")
+        self.inflow_profile = {(int(a), int(sd)): str(v) for (a, sd), v in dict(self.inflow_profile).items()}
+        for (a, sd), kind in self.inflow_profile.items():
+            if kind not in ("uniform", "parabolic"):
+                raise ValueError(f"inflow profile {kind!r}: allowed 'uniform' or 'parabolic'")
+            if self.boundaries[a][sd] != INFLOW:
+                raise ValueError(f"inflow profile on axis {a} side {sd}, which is not an inflow side")
+        self._boundary_values = {}
 
     @property
     def ndim(self) -> int:
@@ -88,6 +100,30 @@ class Grid:
         stop = n if hi in (WALL, INFLOW) else n + 1
         return start, stop
 
+    def boundary_values(self, comp: int, axis: int) -> tuple[np.ndarray, np.ndarray]:
+        """Prescribed values of component ``comp`` on the low and high sides of ``axis``, as
+        arrays over the padded extents of the two other axes (in the order of
+        :func:`fill_ghosts`' transposed view); cached."""
+        key = (comp, axis)
+        if key not in self._boundary_values:
+            others = [b for b in range(3) if b != axis]
+            pad = self.component_shape(comp)
+            vals = []
+            for side in range(2):
+                v = np.full((pad[others[0]], pad[others[1]]), float(self.inflow_velocity[axis, side, comp]))
+                if self.inflow_profile.get((axis, side), "uniform") == "parabolic":
+                    for k, b in enumerate(others):
+                        if self.shape[b] == 1 or self.periodic(b):
+                            continue
+                        # staggered positions: faces along comp's own axis, cell centres otherwise
+                        idx = np.arange(pad[b]) - GHOSTS + (0.0 if b == comp else 0.5)
+                        s = np.clip(idx / self.shape[b], 0.0, 1.0)
+                        f = 4.0 * s * (1.0 - s)
+                        v = v * (f[:, None] if k == 0 else f[None, :])
+                vals.append(np.ascontiguousarray(v))
+            self._boundary_values[key] = tuple(vals)
+        return self._boundary_values[key]
+
     def describe(self) -> str:
         names = [f"{'xyz'[a]}: {_KIND_NAME[b[0]]}/{_KIND_NAME[b[1]]}" for a, b in enumerate(self.boundaries)]
         return f"{'x'.join(map(str, self.shape))} cells, h = {self.spacing:.4g} m, " + ", ".join(names)
@@ -109,8 +145,8 @@ def fill_ghosts(grid: Grid, comp: int, arr: np.ndarray) -> None:
         lo, hi = grid.boundaries[a]
         order = {0: (0, 1, 2), 1: (1, 0, 2), 2: (2, 0, 1)}[a]
         view = arr.transpose(order)
-        fill_line(view, grid.shape[a], lo, hi, a == comp, float(grid.inflow_velocity[a, 0, comp]),
-                  float(grid.inflow_velocity[a, 1, comp]))
+        vlo, vhi = grid.boundary_values(comp, a)
+        fill_line(view, grid.shape[a], lo, hi, a == comp, vlo, vhi)
 
 
 # --- transform solvers ------------------------------------------------------------------------

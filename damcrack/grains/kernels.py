@@ -431,7 +431,7 @@ def ghost_rows(c, position, radius, box_lo, box_n, origin, h, shape, periodic, p
 def fill_line(arr, n, lo_kind, hi_kind, normal, vlo, vhi):
     """Ghost layers along the first axis of ``arr`` (a transposed view: the axis being filled
     comes first) for one component; see :func:`grid.fill_ghosts` for the rules.
-    Kinds: 0 periodic, 1 wall, 2 inflow, 3 outflow."""
+    Kinds: 0 periodic, 1 wall, 2 inflow, 3 outflow; vlo, vhi[j, k]: the prescribed inflow values."""
     n1, n2 = arr.shape[1], arr.shape[2]
     for j in range(n1):  # serial: O(surface) work, a parallel launch would cost more than it saves
         for k in range(n2):
@@ -448,7 +448,7 @@ def fill_line(arr, n, lo_kind, hi_kind, normal, vlo, vhi):
                 continue
             for side in range(2):
                 kind = lo_kind if side == 0 else hi_kind
-                vb = vlo if side == 0 else vhi
+                vb = vlo[j, k] if side == 0 else vhi[j, k]
                 if kind != 2:
                     vb = 0.0
                 s = -1 if side == 0 else 1

@@ -12,12 +12,18 @@ import numpy as np
 from ..io import write_json
 from . import diagnostics
 from .cases import GrainCase
+from .grid import fill_ghosts
 from .solver import FlowSolver
 
 
 def make_solver(case: GrainCase) -> FlowSolver:
-    return FlowSolver(case.grid, case.fluid, case.particles, body_force=case.body_force, gravity=case.gravity,
-                      numerics=case.numerics, contacts=case.contacts)
+    s = FlowSolver(case.grid, case.fluid, case.particles, body_force=case.body_force, gravity=case.gravity,
+                   numerics=case.numerics, contacts=case.contacts)
+    if case.initial_velocity is not None:
+        for c in range(s.ndim):
+            s.u[c][...] = case.initial_velocity[c]
+            fill_ghosts(s.grid, c, s.u[c])
+    return s
 
 
 def run_case(case: GrainCase, out: str | Path | None = None, progress: bool = False, resume: bool = False,
@@ -125,6 +131,8 @@ def summarise(case: GrainCase, s: FlowSolver, stop: str, wall: float, steady_cha
         out["max_particle_reynolds"] = diagnostics.particle_reynolds(s.fluid.density, float(speeds.max()), d, mu)
         out["final_particle_reynolds"] = diagnostics.particle_reynolds(s.fluid.density, float(p.velocity[0, 1]), d, mu)
         out["final_position_m"] = p.position[0].tolist()
+    if case.name in ("cylinder-channel", "settling-frame") and s.history.force_hydro:
+        out.update(fixed_body_coefficients(case, s))
     if case.name == "dkt" and s.history.position:
         out.update(diagnostics.dkt_events(np.array(s.history.time), np.array(s.history.position),
                                           case.info["diameter"]))
@@ -132,4 +140,35 @@ def summarise(case: GrainCase, s: FlowSolver, stop: str, wall: float, steady_cha
         st = s.dem.stats
         out["dem"] = {"substeps_total": int(sum(s.dem_substeps)), "dt_s": s.dem.dt,
                       "contact_time_s": s.dem.contact_time, "worst_overlap_over_radius": st.worst_overlap}
+    return out
+
+
+def fixed_body_coefficients(case: GrainCase, s: FlowSolver) -> dict:
+    """Drag and lift coefficients of the one fixed body of ``cylinder-channel`` and
+    ``settling-frame``, C = 2 F / (rho U^2 D) per unit depth, averaged over the records of the last
+    ``window`` seconds. The hydrodynamic force is the momentum the velocity correction (Eq. 48)
+    takes out of the fluid in one step; at steady state it alternates from step to step about
+    its mean (standard deviation 20 % of the mean in the Schäfer-Turek case at D/h = 20, 9 % at
+    D/h = 40), so the mean over the window is reported, with the standard deviation of the
+    records."""
+    info = case.info
+    t = np.array(s.history.time)
+    f = np.array(s.history.force_hydro)[:, 0, :] / s.grid.spacing  # 2D: per unit depth
+    sel = t > t[-1] - info["window"] - 1e-12
+    if not sel.any():
+        sel = t == t[-1]
+    scale = 0.5 * s.fluid.density * info["reference_velocity"] ** 2 * info["diameter"]
+    drag = info["drag_sign"] * f[sel, info["drag_axis"]]
+    lift = f[sel, info["lift_axis"]]
+    out = {"drag_coefficient": float(drag.mean() / scale), "drag_coefficient_std": float(drag.std() / scale),
+           "lift_coefficient": float(lift.mean() / scale), "averaging_window_s": float(t[sel][-1] - t[sel][0]),
+           "averaged_records": int(sel.sum()), "drag_per_m_N": float(drag.mean())}
+    # the same mean over the window before, to show that the run is steady
+    prev = (t > t[-1] - 2 * info["window"] - 1e-12) & ~sel
+    if prev.any():
+        out["drag_coefficient_previous_window"] = float(info["drag_sign"] * f[prev, info["drag_axis"]].mean() / scale)
+    if "buoyant_weight_per_m" in info:
+        out["drag_over_buoyant_weight"] = float(drag.mean() / info["buoyant_weight_per_m"])
+        out["particle_reynolds"] = float(s.fluid.density * info["reference_velocity"] * info["diameter"]
+                                         / s.fluid.viscosity)
     return out

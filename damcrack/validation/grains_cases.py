@@ -181,6 +181,67 @@ def glowinski_refinement():
     return rows
 
 
+@case("grains.settling_frame", quick=False)
+def settling_frame():
+    """The falling disk of ``grains.glowinski_disk`` held fixed in its own frame (side walls and
+    inflow moving at -U, outflow below): the steady drag at the published terminal Re = 17.3 and
+    at our free-fall Re, against the disk's buoyant weight. A disk falling steadily at Re has
+    drag = weight; the rows show which Re the fluid solver balances, without the free-body
+    coupling, so they separate the two candidate causes of the disk miss."""
+    name = "grains.settling_frame"
+    src = "steady fall: drag = buoyant weight (rho_s - rho_f) g pi d^2 / 4"
+    free_re = _settling(16)["max_particle_reynolds"]
+    rows = []
+    for re, what in ((GLOWINSKI_RE, "the published Re = 17.3"), (free_re, f"our free-fall Re = {free_re:.2f}")):
+        _, sm = run_case(build_case("settling-frame", {"cells_per_diameter": 16, "reynolds": re}))
+        rows.append(comparison_row(name, f"drag / buoyant weight of the disk held at {what}, d/h = 16",
+                                   sm["drag_over_buoyant_weight"], 1.0, "-", src,
+                                   f"C_d = {sm['drag_coefficient']:.3f}; mean over the last "
+                                   f"{sm['averaging_window_s']:.2f} s ({sm['averaged_records']} steps); previous window "
+                                   f"C_d = {sm.get('drag_coefficient_previous_window', float('nan')):.3f}"))
+    return rows
+
+
+# Schäfer & Turek (1996), benchmark 2D-1: participants' band for the drag coefficient 5.57-5.59,
+# lift 0.0104-0.0110; the reference values of the refined computations (John 2004)
+SCHAFER_TUREK_CD = 5.57953523384
+SCHAFER_TUREK_CL = 0.010618937712
+
+
+@case("grains.schafer_turek_cylinder", quick=False)
+def schafer_turek_cylinder():
+    """Fixed cylinder in a channel with a parabolic inflow (Schäfer & Turek 1996, 2D-1, Re = 20)
+    with the report's velocity correction (Eq. 48): drag coefficient at D/h = 20 and 40, its
+    observed order against the reference, and the lift (far smaller than the step-to-step
+    oscillation of the correction's force, reported for comparison only)."""
+    name = "grains.schafer_turek_cylinder"
+    src = "Schäfer & Turek (1996) benchmark 2D-1 (band 5.57-5.59); John (2004) reference 5.5795"
+    res = {}
+    for cpd, end in ((20, 4.0), (40, 3.0)):
+        _, res[cpd] = run_case(build_case("cylinder-channel", {"cells_per_diameter": cpd, "end_time_s": end}))
+    rows = []
+    for cpd, sm in res.items():
+        note = (f"mean over the last {sm['averaging_window_s']:.2f} s ({sm['averaged_records']} steps; standard "
+                f"deviation of the per-step C_d {sm['drag_coefficient_std']:.2f}); the window before: "
+                f"{sm['drag_coefficient_previous_window']:.4f}")
+        if cpd == 40:
+            rows.append(relative_row(name, f"drag coefficient, D/h = {cpd}", sm["drag_coefficient"], SCHAFER_TUREK_CD,
+                                     "-", 0.03, src,
+                                     f"error {sm['drag_coefficient'] / SCHAFER_TUREK_CD - 1:+.2%}; " + note))
+        else:
+            rows.append(comparison_row(name, f"drag coefficient, D/h = {cpd}", sm["drag_coefficient"],
+                                       SCHAFER_TUREK_CD, "-", src, note))
+    e20 = abs(res[20]["drag_coefficient"] - SCHAFER_TUREK_CD)
+    e40 = abs(res[40]["drag_coefficient"] - SCHAFER_TUREK_CD)
+    order = math.log(e20 / e40) / math.log(2.0) if e40 > 0 else float("inf")
+    rows.append(comparison_row(name, "observed order of the drag error (D/h = 20 -> 40, against the reference)",
+                               order, 1.0, "-", "the velocity correction smears the surface over a cell: first order "
+                               "expected", f"errors {e20:.4f}, {e40:.4f}"))
+    rows.append(comparison_row(name, "lift coefficient, D/h = 40", res[40]["lift_coefficient"], SCHAFER_TUREK_CL, "-",
+                               "Schäfer & Turek (1996) band 0.0104-0.0110; John (2004) 0.010619"))
+    return rows
+
+
 def _sphere_in_tube(diameter_ratio, cells_per_diameter, length_over_tube, fluid, numerics, density, fixed,
                     velocity=None, gravity=(0.0, 0.0, 0.0)):
     """A sphere of d = 1 mm on the axis of a tube of D = d / diameter_ratio: box periodic along the
