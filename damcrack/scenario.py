@@ -610,6 +610,8 @@ class GrainsNumerics(_Strict):
     dt_max_s: Optional[float] = Field(None, gt=0)
     constraint: Literal["auto", "blend", "exact"] = "auto"
     constraint_tolerance: float = Field(1e-5, gt=0, le=1e-2)
+    pressure_correction: Literal["auto", "incremental", "non-incremental"] = Field(
+        "auto", description="incremental: dt-independent steady states through inflow/outflow sides (auto uses it there)")
 
 
 class GrainsRun(_Strict):

@@ -95,9 +95,9 @@ def test_bad_inputs_name_their_field():
         FlowSolver(g, fl, Particles([[0.06, 0.08, 0], [0.09, 0.08, 0]], 0.02, 2000.0, False))
     with pytest.raises(InputError, match="numerics.cfl"):
         FlowSolver(g, fl, numerics=Numerics(cfl=0.9))
-    with pytest.raises(InputError, match="numerics.constraint"):
+    with pytest.raises(InputError, match="numerics.constraint"):  # the exact multiplier needs implicit viscosity
         FlowSolver(Grid((8, 8, 1), 0.1, boundaries=((INFLOW, OUTFLOW), (WALL, WALL), (PERIODIC, PERIODIC))), fl,
-                   numerics=Numerics(constraint="exact"))
+                   numerics=Numerics(constraint="exact", viscous="explicit"))
     with pytest.raises(InputError, match="parameters.solid_fraction"):
         build_case("cubic-array", {"solid_fraction": 0.9})
     with pytest.raises(InputError, match="parameters.bogus"):
@@ -195,12 +195,12 @@ def test_parabolic_inflow_profile_is_the_discrete_poiseuille_profile():
 
 
 def test_schafer_turek_cylinder_drag_at_20_cells_per_diameter():
-    """Benchmark 2D-1 (Re = 20) at D/h = 20 with the report's correction: the drag coefficient
-    averaged over the last second measured +3.0 % above the reference 5.5795 (the validation row
-    judges D/h = 40 at 3 %); here a regression bound of 4 % at D/h = 20, a steady mean (two windows
-    agree to 1 %) and a lift far below the drag."""
+    """Benchmark 2D-1 (Re = 20) at D/h = 20 with the report's correction and Crank-Nicolson
+    viscosity: the drag coefficient averaged over the last second within 3 % of the reference
+    5.5795 (measured 5.488, -1.6 %), a steady mean (two windows agree to 1 %) and a lift far below
+    the drag."""
     _, sm = run_case(build_case("cylinder-channel", {"cells_per_diameter": 20, "end_time_s": 3.0}))
-    assert sm["drag_coefficient"] == pytest.approx(5.5795, rel=0.04)
+    assert sm["drag_coefficient"] == pytest.approx(5.5795, rel=0.03)
     assert sm["drag_coefficient_previous_window"] == pytest.approx(sm["drag_coefficient"], rel=0.01)
     assert abs(sm["lift_coefficient"]) < 0.02
 

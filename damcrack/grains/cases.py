@@ -11,8 +11,9 @@ builder that turns a scenario into a solver.
   by a body force: permeability, Ergun friction coefficient (Eqs. 57-58), pressure profile.
 - ``cylinder-channel``: the Schäfer & Turek (1996) 2D-1 benchmark: a fixed cylinder, D = 0.1 m,
   centred at (0.2, 0.2) m in a 2.2 x 0.41 m channel, parabolic inflow of centre-line velocity
-  0.3 m/s, outflow at x = 2.2 m, nu = 1e-3 m^2/s (Re = 20 on the mean velocity 0.2 m/s): drag
-  and lift coefficients, averaged over the last ``window_s`` of the run.
+  0.3 m/s, outflow at x = 2.2 m, nu = 1e-3 m^2/s (Re = 20 on the mean velocity 0.2 m/s),
+  Crank-Nicolson viscosity, the report's correction or (``constraint = "exact"``) the exact
+  multiplier: drag and lift coefficients, averaged over the last ``window_s`` of the run.
 - ``settling-frame``: the ``settling`` disk held at a given particle Reynolds number in its own
   frame (walls and inflow moving at -U, outflow below): its steady drag against its buoyant
   weight tells which falling speed the fluid solver balances, independently of the free-body
@@ -231,8 +232,11 @@ def dkt_case(params: dict | None = None) -> GrainCase:
 def cylinder_channel_case(params: dict | None = None) -> GrainCase:
     """Schäfer & Turek (1996) benchmark 2D-1 (steady, Re = 20); see the module docstring."""
     params = dict(params or {})
-    _check_params(params, {"cells_per_diameter", "end_time_s", "window_s", "cfl"}, "cylinder-channel")
+    _check_params(params, {"cells_per_diameter", "end_time_s", "window_s", "cfl", "constraint"}, "cylinder-channel")
     cpd = _param(params, "cells_per_diameter", 20, 4, 128, integer=True)
+    constraint = params.get("constraint", "blend")
+    if constraint not in ("blend", "exact"):
+        raise InputError("parameters.constraint", f"{constraint!r}", "blend, exact")
     end = _param(params, "end_time_s", 4.0, 0.01, 100.0)
     window = _param(params, "window_s", 1.0, 0.0, 100.0)
     cfl = _param(params, "cfl", 0.5, 0.01, 0.85)
@@ -250,7 +254,7 @@ def cylinder_channel_case(params: dict | None = None) -> GrainCase:
     rho = 1.0
     particles = Particles([[0.2, 0.2, 0.0]], d / 2, 1.0, True)
     return GrainCase("cylinder-channel", grid, FluidProperties(rho, rho * 1e-3), particles,
-                     Numerics(cfl=cfl, constraint="blend"), RunControl(end_time=end, output_interval=0.0),
+                     Numerics(cfl=cfl, constraint=constraint), RunControl(end_time=end, output_interval=0.0),
                      info={"diameter": d, "reference_velocity": 2.0 * u_max / 3.0, "window": window,
                            "drag_axis": 0, "lift_axis": 1, "drag_sign": 1.0})
 
@@ -331,7 +335,7 @@ def case_from_scenario(scn) -> GrainCase:
     n = scn.numerics
     numerics = Numerics(cfl=n.cfl, viscous=n.viscous, advection=n.advection, subsamples=n.subsamples,
                         dt_max=n.dt_max_s if n.dt_max_s is not None else math.inf, constraint=n.constraint,
-                        constraint_tolerance=n.constraint_tolerance)
+                        constraint_tolerance=n.constraint_tolerance, pressure_correction=n.pressure_correction)
     f = scn.fluid
     return GrainCase("custom", grid, FluidProperties(f.density_kg_per_m3, f.viscosity_pa_s), particles, numerics,
                      _run_control(scn.run, RunControl()), body_force=tuple(f.body_force_pa_per_m),

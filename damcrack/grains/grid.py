@@ -129,13 +129,14 @@ class Grid:
         return f"{'x'.join(map(str, self.shape))} cells, h = {self.spacing:.4g} m, " + ", ".join(names)
 
 
-def fill_ghosts(grid: Grid, comp: int, arr: np.ndarray) -> None:
+def fill_ghosts(grid: Grid, comp: int, arr: np.ndarray, homogeneous: bool = False) -> None:
     """Fill the ghost layers (and the duplicated periodic face) of velocity component ``comp``.
 
     Walls and inflow sides impose the velocity on the boundary (normal component: the boundary
     face value; tangential: ghost = 2 V - interior, the second-order no-slip image); outflow
     sides extrapolate with zero gradient; periodic sides wrap. Axes are filled in turn over the
     full padded extent of the others, so edge and corner ghosts are consistent.
+    ``homogeneous``: inflow values taken as zero (the linear part of an affine solve).
     """
     from .kernels import fill_line
 
@@ -146,6 +147,8 @@ def fill_ghosts(grid: Grid, comp: int, arr: np.ndarray) -> None:
         order = {0: (0, 1, 2), 1: (1, 0, 2), 2: (2, 0, 1)}[a]
         view = arr.transpose(order)
         vlo, vhi = grid.boundary_values(comp, a)
+        if homogeneous:
+            vlo, vhi = np.zeros_like(vlo), np.zeros_like(vhi)
         fill_line(view, grid.shape[a], lo, hi, a == comp, vlo, vhi)
 
 
@@ -242,13 +245,14 @@ def pressure_kinds(grid: Grid) -> tuple[str, str, str]:
     return tuple(kinds)
 
 
-def implicit_viscous_possible(grid: Grid) -> bool:
-    """The transform Helmholtz solve needs homogeneous Dirichlet or periodic sides: walls at rest."""
-    return all(k in (PERIODIC, WALL) for b in grid.boundaries for k in b)
-
-
 def velocity_kinds(grid: Grid, comp: int) -> tuple[tuple[str, str, str], tuple[int, int, int]]:
-    """Transforms and unknown counts for the Helmholtz problem of component ``comp``."""
+    """Transforms and unknown counts for the Helmholtz problem of component ``comp``.
+
+    Along its own axis the unknowns are the interior faces 1..n-1 (dst1): the boundary faces
+    hold the wall or inflow value, or on an outflow side the previous step's value (lagged; the
+    face is reset to the zero-gradient value after the solve and the projection corrects it).
+    Across the other axes the unknowns are cells: Dirichlet at the half-point on walls and inflow
+    sides (ghost = 2 V - interior), Neumann on outflow sides (ghost = interior)."""
     kinds, n = [], []
     for a in range(3):
         na = grid.shape[a]
@@ -256,9 +260,70 @@ def velocity_kinds(grid: Grid, comp: int) -> tuple[tuple[str, str, str], tuple[i
             kinds.append("fft")
             n.append(na)
         elif a == comp:
-            kinds.append("dst1")  # faces 1..n-1 between two walls
+            kinds.append("dst1")  # faces 1..n-1 between two given boundary faces
             n.append(na - 1)
         else:
-            kinds.append("dst2")  # cells, ghost = -interior
+            lo, hi = grid.boundaries[a]
+            neumann = (lo == OUTFLOW, hi == OUTFLOW)
+            kinds.append({(False, False): "dst2", (True, False): "dct4", (False, True): "dst4",
+                          (True, True): "dct2"}[neumann])
             n.append(na)
     return tuple(kinds), tuple(n)
+
+
+def helmholtz_inner_slices(grid: Grid, comp: int) -> tuple[slice, slice, slice]:
+    """Padded-array slices of the unknowns of :func:`velocity_kinds` for component ``comp``."""
+    out = []
+    for b in range(3):
+        nb = grid.shape[b]
+        if grid.periodic(b):
+            out.append(slice(GHOSTS, GHOSTS + nb))
+        elif b == comp:
+            out.append(slice(GHOSTS + 1, GHOSTS + nb))
+        else:
+            out.append(slice(GHOSTS, GHOSTS + nb))
+    return tuple(out)
+
+
+def helmholtz_lifting(grid: Grid, comp: int, u: np.ndarray, homogeneous: bool) -> np.ndarray | None:
+    """The known boundary values of ``(I - beta Lap) u = rhs`` moved to the right-hand side, per
+    unit beta = theta dt nu: an array over :func:`helmholtz_inner_slices` (None when all zero).
+
+    Normal component: Lap at face 1 holds u_0 / h^2 (u_0 the wall, inflow or lagged outflow
+    value). Tangential: the ghost 2 V - x_0 of a wall or inflow side leaves 2 V / h^2."""
+    if homogeneous:
+        return None
+    inner = helmholtz_inner_slices(grid, comp)
+    shape = tuple(sl.stop - sl.start for sl in inner)
+    lift = None
+    h2 = grid.spacing * grid.spacing
+    for a in range(3):
+        if grid.periodic(a) or grid.shape[a] == 1:
+            continue
+        others = [b for b in range(3) if b != a]
+        for side in range(2):
+            kind = grid.boundaries[a][side]
+            if a == comp:
+                if kind == INFLOW:
+                    vals = grid.boundary_values(comp, a)[side][inner[others[0]], inner[others[1]]]
+                elif kind == OUTFLOW:
+                    face = GHOSTS if side == 0 else GHOSTS + grid.shape[a]
+                    idx = [inner[0], inner[1], inner[2]]
+                    idx[a] = face
+                    vals = u[tuple(idx)]
+                else:
+                    continue
+                weight = 1.0
+            else:
+                if kind != INFLOW:
+                    continue
+                vals = grid.boundary_values(comp, a)[side][inner[others[0]], inner[others[1]]]
+                weight = 2.0
+            if not np.any(vals):
+                continue
+            if lift is None:
+                lift = np.zeros(shape)
+            layer = [slice(None)] * 3
+            layer[a] = 0 if side == 0 else -1
+            lift[tuple(layer)] += weight * vals / h2
+    return lift

@@ -145,7 +145,8 @@ def summarise(case: GrainCase, s: FlowSolver, stop: str, wall: float, steady_cha
 
 def fixed_body_coefficients(case: GrainCase, s: FlowSolver) -> dict:
     """Drag and lift coefficients of the one fixed body of ``cylinder-channel`` and
-    ``settling-frame``, C = 2 F / (rho U^2 D) per unit depth, averaged over the records of the last
+    ``settling-frame`` (or of a 3D case set up alike): C = 2 F / (rho U^2 D) per unit depth in 2D,
+    C = 2 F / (rho U^2 pi D^2 / 4) in 3D, averaged over the records of the last
     ``window`` seconds. The hydrodynamic force is the momentum the velocity correction (Eq. 48)
     takes out of the fluid in one step; at steady state it alternates from step to step about
     its mean (standard deviation 20 % of the mean in the Schäfer-Turek case at D/h = 20, 9 % at
@@ -153,11 +154,16 @@ def fixed_body_coefficients(case: GrainCase, s: FlowSolver) -> dict:
     records."""
     info = case.info
     t = np.array(s.history.time)
-    f = np.array(s.history.force_hydro)[:, 0, :] / s.grid.spacing  # 2D: per unit depth
+    f = np.array(s.history.force_hydro)[:, 0, :]
+    area = info["diameter"]
+    if s.grid.ndim == 2:
+        f = f / s.grid.spacing  # per unit depth
+    else:
+        area = math.pi * info["diameter"] ** 2 / 4.0
     sel = t > t[-1] - info["window"] - 1e-12
     if not sel.any():
         sel = t == t[-1]
-    scale = 0.5 * s.fluid.density * info["reference_velocity"] ** 2 * info["diameter"]
+    scale = 0.5 * s.fluid.density * info["reference_velocity"] ** 2 * area
     drag = info["drag_sign"] * f[sel, info["drag_axis"]]
     lift = f[sel, info["lift_axis"]]
     out = {"drag_coefficient": float(drag.mean() / scale), "drag_coefficient_std": float(drag.std() / scale),

@@ -3,10 +3,26 @@
 One step (report Eqs. 43-48, 55), t^n -> t^{n+1}:
 
 1. *Fluid* (Eqs. 43-44): explicit advection (conservative MUSCL/van Leer, Adams-Bashforth 2),
-   viscous term Crank-Nicolson by the transform Helmholtz solver where the boundaries allow it
-   (periodic, walls at rest) and forward Euler otherwise, body force; then the projection
-   ``Lap(phi) = div(u*)``, ``u~ = u* - grad(phi)``, ``p = rho_f phi / dt``; u~ is divergence free
-   to round-off on the MAC grid.
+   viscous term Crank-Nicolson (or backward Euler) by the transform Helmholtz solver, the
+   boundary values of walls, inflow and outflow sides lifted into its right-hand side, or
+   forward Euler, body force; then the projection ``Lap(phi) = div(u*)``,
+   ``u~ = u* - grad(phi)``; u~ is divergence free to round-off on the MAC grid.
+   Pressure (``numerics.pressure_correction``): non-incremental, ``p = rho_f phi / dt``, or
+   incremental, the predictor carrying ``-dt grad(p^n) / rho_f`` and
+   ``p^{n+1} = p^n + rho_f phi / dt`` (van Kan 1986), whose steady state does not depend on dt.
+   With an implicit viscous term the non-incremental form leaves a splitting error
+   ``theta dt nu Lap grad(p)`` in the steady momentum balance. It vanishes in periodic boxes,
+   where the transforms commute and the discrete pressure is harmonic in the fluid (the cubic
+   array's K agrees to 1e-12 between the two forms), but not next to walls or open sides:
+   plane Poiseuille flow through an inflow and an outflow side (64 x 16 cells) gave 0.0056 U at
+   the outflow for dt = 0.016 and 0.0033 U for dt = 0.0005, where the incremental form gives
+   0.00318 U at any dt, the same as forward Euler; the fixed cylinder between walls of
+   examples/grains_channel_cylinder.toml (backward Euler, dt = 1 s) took 7 % less drag
+   non-incrementally (4.502e-8 against 4.842e-8 N). ``auto`` is incremental with a wall or open
+   side, implicit viscosity, and the exact multiplier (or no particles); non-incremental
+   otherwise: in periodic boxes it reaches the same steady state in fewer large steps (that
+   example: 21 against 105 steps), and the report's correction (blend) leaves u^{n+1} divergent
+   in the mixed cells, so increments there would accumulate.
 
    Deviation from Eq. 43: the predictor uses the fluid density rho_f everywhere (the fluid
    fills the particles, as in Sharma & Patankar 2005), which keeps the pressure problem a
@@ -45,8 +61,8 @@ import numpy as np
 
 from ..errors import ConvergenceError, InputError, SimulationError
 from . import kernels
-from .grid import (GHOSTS, WALL, Grid, TransformSolver, fill_ghosts, implicit_viscous_possible, pressure_kinds,
-                   velocity_kinds)
+from .grid import (GHOSTS, OUTFLOW, PERIODIC, WALL, Grid, TransformSolver, fill_ghosts, helmholtz_inner_slices,
+                   helmholtz_lifting, pressure_kinds, velocity_kinds)
 from .particles import Particles, quaternion_step
 
 G = GHOSTS
@@ -70,10 +86,16 @@ class Numerics:
     advection: bool = True  # False: unsteady Stokes (creeping-flow cases)
     subsamples: int = 4  # sub-cell samples per direction for volume fractions
     dt_max: float = math.inf
-    viscous_number: float = 0.8  # explicit viscous: dt <= viscous_number * h^2 / (2 ndim nu)
+    # explicit viscous: dt <= viscous_number * h^2 / (2 ndim nu). With an outflow side, plane
+    # Poiseuille flow (64 x 16 cells) went unstable at the outflow from 0.69 to 0.73 of the pure
+    # diffusion limit with Adams-Bashforth advection, and was stable at 0.67 and below
+    viscous_number: float = 0.5
     min_dt_fraction: float = 1e-6  # a step this much below the first one counts as collapsed
     workers: int = -1  # FFT threads
     constraint: str = "auto"  # "blend": Eq. 48; "exact": Krylov-solved multiplier; auto: exact if all fixed
+    # "incremental" | "non-incremental" | "auto" (see the module docstring): auto is incremental
+    # with implicit viscosity, inflow/outflow sides, and the exact multiplier or no particles
+    pressure_correction: str = "auto"
     constraint_tolerance: float = 1e-5  # constraint residual of the exact solve, relative to sqrt(n) max|u|
 
 
@@ -148,10 +170,7 @@ class FlowSolver:
         self.pressure_solver = TransformSolver(grid.shape, pressure_kinds(grid), grid.spacing, self.numerics.workers)
         mode = self.numerics.viscous
         if mode == "auto":
-            mode = "crank-nicolson" if implicit_viscous_possible(grid) else "explicit"
-        if mode in ("crank-nicolson", "backward-euler") and not implicit_viscous_possible(grid):
-            raise InputError("numerics.viscous", f"{mode} needs periodic or wall boundaries on every side",
-                             "'explicit' or 'auto' with inflow/outflow sides")
+            mode = "crank-nicolson"
         if mode not in ("crank-nicolson", "backward-euler", "explicit"):
             raise InputError("numerics.viscous", f"unknown {mode!r}", "auto, crank-nicolson, backward-euler, explicit")
         self.viscous_mode = mode
@@ -163,17 +182,32 @@ class FlowSolver:
             raise InputError("numerics.constraint", f"unknown {constraint!r}", "auto, blend, exact")
         if constraint == "auto":
             fixed_bed = (self.particles.count > 0 or bool(self.tubes)) and bool(self.particles.fixed.all())
-            constraint = "exact" if fixed_bed and implicit_viscous_possible(grid) and self.theta > 0 else "blend"
+            constraint = "exact" if fixed_bed and self.theta > 0 else "blend"
         if (self.tubes or self.flow_rate is not None) and constraint != "exact":
             raise InputError("numerics.constraint", "tube walls and a prescribed flow rate need the exact multiplier",
                              "'exact' (fixed particles, periodic or wall sides)")
         if self.tubes and not all(grid.periodic(a) for a in range(3)):
             raise InputError("tubes", "tube walls are supported in fully periodic boxes", "periodic sides")
-        if constraint == "exact" and (not implicit_viscous_possible(grid) or self.theta == 0):
-            raise InputError("numerics.constraint", "'exact' needs an implicit viscous term and periodic or wall "
-                             "boundaries on every side", "'blend' with inflow/outflow sides or explicit viscosity")
+        if constraint == "exact" and self.theta == 0:
+            raise InputError("numerics.constraint", "'exact' needs an implicit viscous term",
+                             "'blend' with explicit viscosity, or numerics.viscous = 'crank-nicolson' or "
+                             "'backward-euler'")
         self.constraint_mode = constraint
+        # incremental pressure correction (module docstring): implicit viscosity, and the exact
+        # multiplier or no particles at all
+        no_bodies = self.particles.count == 0 and not self.tubes and self.flow_rate is None
+        pc = self.numerics.pressure_correction
+        if pc not in ("auto", "incremental", "non-incremental"):
+            raise InputError("numerics.pressure_correction", f"unknown {pc!r}", "auto, incremental, non-incremental")
+        if pc == "incremental" and (self.theta == 0 or not (constraint == "exact" or no_bodies)):
+            raise InputError("numerics.pressure_correction", "incremental needs implicit viscosity and the exact "
+                             "multiplier (or no particles)", "auto or non-incremental")
+        bounded = any(k != PERIODIC for b in grid.boundaries for k in b)
+        self.incremental_pressure = pc == "incremental" or (
+            pc == "auto" and bounded and self.theta > 0 and (constraint == "exact" or no_bodies))
+        self._grad_scratch = [np.zeros(grid.component_shape(c)) for c in range(3)]
         self.velocity_solvers = []
+        self._homogeneous = False  # inside the multiplier's matvec: boundary values taken as zero
         if self.theta > 0:
             for c in range(self.ndim):
                 kinds, n = velocity_kinds(grid, c)
@@ -357,6 +391,14 @@ class FlowSolver:
             weight = 1.0 - self.theta
             base.append(self.u[c][sl] + dt * (e + weight * nu * self._scratch_lap[c][sl]))
         self._explicit_prev = explicit_now
+        if self.incremental_pressure:
+            q = np.ascontiguousarray(self.pressure * (dt / rho))
+            for c in range(ndim):
+                g = self._grad_scratch[c]
+                g.fill(0.0)
+                lo, hi = grid.boundaries[c]
+                kernels.subtract_gradient(g, q, c, self.shape_arr, lo, hi, grid.spacing)  # g = -dt grad(p^n)/rho
+                base[c] += g[self._unknown_slices(c)]
         return base
 
     def _predict_and_project(self, dt, base, forcing):
@@ -367,14 +409,55 @@ class FlowSolver:
             sl = self._unknown_slices(c)
             rhs = base[c] if forcing is None else base[c] + dt * forcing[c][sl]
             if self.theta > 0:
-                rhs = self.velocity_solvers[c].solve(rhs, 1.0, -self.theta * dt * nu)
-            self.u[c][sl] = rhs
-            fill_ghosts(grid, c, self.u[c])
+                self._implicit_viscous(c, sl, rhs, self.theta * dt * nu)
+            else:
+                self.u[c][sl] = rhs
+                self._outflow_faces(c)
+            self._fill(c)
         kernels.divergence(self.u[0], self.u[1], self.u[2], *grid.shape, grid.spacing, self.ndim, self._div)
         phi = self.pressure_solver.solve(self._div, 0.0, 1.0)
         self._apply_gradient(phi)
-        self.pressure = rho * phi / dt
+        if not self.incremental_pressure:
+            self.pressure = rho * phi / dt
         self.timings.poisson += _time.perf_counter() - t0
+        return phi
+
+    def _fill(self, c):
+        fill_ghosts(self.grid, c, self.u[c], homogeneous=self._homogeneous)
+
+    def _implicit_viscous(self, c, sl, rhs, beta):
+        """(I - beta Lap) u_c = rhs by transforms, on the unknowns of :func:`grid.velocity_kinds`
+        (the boundary faces of an outflow side are not among them: the rhs there is dropped, and
+        the face takes the zero-gradient value of the solution)."""
+        grid = self.grid
+        inner = helmholtz_inner_slices(grid, c)
+        if inner[c] == sl[c]:
+            x = rhs
+        else:  # outflow boundary faces are in sl but not in inner: cut them off
+            start = inner[c].start - sl[c].start
+            cut = [slice(None)] * 3
+            cut[c] = slice(start, start + inner[c].stop - inner[c].start)
+            x = rhs[tuple(cut)]
+        lift = helmholtz_lifting(grid, c, self.u[c], self._homogeneous)
+        if lift is not None:
+            x = x + beta * lift
+        self.u[c][inner] = self.velocity_solvers[c].solve(x, 1.0, -beta)
+        self._outflow_faces(c)
+
+    def _outflow_faces(self, c):
+        """Normal velocity on an outflow side: the zero-gradient value u_n = u_{n-1} of the
+        predictor (the projection then corrects it). Updating that face by its own explicit
+        momentum equation instead let a sawtooth mode across the outflow grow (plane Poiseuille
+        flow, 64 x 16 cells: |u - profile| reached 2.5 U at the outflow)."""
+        grid = self.grid
+        if grid.periodic(c):
+            return
+        for side, (face, nb) in enumerate(((G, G + 1), (G + grid.shape[c], G + grid.shape[c] - 1))):
+            if grid.boundaries[c][side] == OUTFLOW:
+                dst = [slice(None)] * 3
+                src = [slice(None)] * 3
+                dst[c], src[c] = face, nb
+                self.u[c][tuple(dst)] = self.u[c][tuple(src)]
 
     def _apply_gradient(self, phi):
         grid = self.grid
@@ -382,7 +465,7 @@ class FlowSolver:
         for c in range(self.ndim):
             lo, hi = grid.boundaries[c]
             kernels.subtract_gradient(self.u[c], phi, c, self.shape_arr, lo, hi, grid.spacing)
-            fill_ghosts(grid, c, self.u[c])
+            self._fill(c)
 
     def _rigid_velocities(self, dt):
         """Eqs. 46-47 (relative form, see the module docstring): new U, W of the free particles
@@ -429,7 +512,9 @@ class FlowSolver:
         p = self.particles
         base = self._explicit_part(dt)
         if p.count == 0 and not self.tubes and self.flow_rate is None:
-            self._predict_and_project(dt, base, None)
+            phi = self._predict_and_project(dt, base, None)
+            if self.incremental_pressure:
+                self.pressure += self.fluid.density * phi / dt
             return
         t0 = _time.perf_counter()
         if self.constraint_mode == "exact":
@@ -632,7 +717,11 @@ class FlowSolver:
                     forcing[c].ravel()[rows[c][1]] += f[offs[c]:offs[c + 1]]
                 else:
                     forcing[c].ravel()[rows[c][1]] = f[offs[c]:offs[c + 1]]
-            self._predict_and_project(dt, zero_base, forcing)
+            self._homogeneous = True
+            try:
+                self._last_phi = self._predict_and_project(dt, zero_base, forcing)
+            finally:
+                self._homogeneous = False
             U, W = velocities(q)
             ya = []
             for c in range(nd):
@@ -663,7 +752,7 @@ class FlowSolver:
 
         if nfree:
             mom_n, ang_n = interior()  # the fluid filling the particles at t^n
-        self._predict_and_project(dt, base, None)
+        phi0 = self._predict_and_project(dt, base, None)
         u0 = [self.u[c].copy() for c in range(nd)]
         rhs_a = []
         vel_ext = np.vstack([p.velocity, np.zeros((1, 3))])  # the tube walls are at rest
@@ -721,6 +810,9 @@ class FlowSolver:
         # velocities only
         self._exact_guess = sol if p.fixed.all() else None
         matvec(sol)
+        if self.incremental_pressure:
+            # the step's projection potential is that of u0 plus that of the multiplier's part
+            self.pressure += rho * (phi0 + self._last_phi) / dt
         for c in range(nd):
             self.u[c] += u0[c]
             fill_ghosts(self.grid, c, self.u[c])

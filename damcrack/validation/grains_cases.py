@@ -210,35 +210,32 @@ SCHAFER_TUREK_CL = 0.010618937712
 
 @case("grains.schafer_turek_cylinder", quick=False)
 def schafer_turek_cylinder():
-    """Fixed cylinder in a channel with a parabolic inflow (Schäfer & Turek 1996, 2D-1, Re = 20)
-    with the report's velocity correction (Eq. 48): drag coefficient at D/h = 20 and 40, its
-    observed order against the reference, and the lift (far smaller than the step-to-step
-    oscillation of the correction's force, reported for comparison only)."""
+    """Fixed cylinder in a channel with a parabolic inflow (Schäfer & Turek 1996, 2D-1, Re = 20),
+    Crank-Nicolson viscosity: the drag coefficient with the report's correction (Eq. 48) at
+    D/h = 20 and 40 and with the exact multiplier at D/h = 20, and the lift (comparison only)."""
     name = "grains.schafer_turek_cylinder"
     src = "Schäfer & Turek (1996) benchmark 2D-1 (band 5.57-5.59); John (2004) reference 5.5795"
-    res = {}
-    for cpd, end in ((20, 4.0), (40, 3.0)):
-        _, res[cpd] = run_case(build_case("cylinder-channel", {"cells_per_diameter": cpd, "end_time_s": end}))
+    runs = {}
+    for key, params in ((("blend", 20), {"cells_per_diameter": 20, "end_time_s": 4.0}),
+                        (("blend", 40), {"cells_per_diameter": 40, "end_time_s": 3.0}),
+                        (("exact", 20), {"cells_per_diameter": 20, "end_time_s": 3.0, "constraint": "exact"})):
+        _, runs[key] = run_case(build_case("cylinder-channel", params))
+    label = {"blend": "the report's correction", "exact": "exact multiplier"}
     rows = []
-    for cpd, sm in res.items():
+    for (constraint, cpd), sm in runs.items():
         note = (f"mean over the last {sm['averaging_window_s']:.2f} s ({sm['averaged_records']} steps; standard "
-                f"deviation of the per-step C_d {sm['drag_coefficient_std']:.2f}); the window before: "
+                f"deviation of the per-step C_d {sm['drag_coefficient_std']:.3f}); the window before: "
                 f"{sm['drag_coefficient_previous_window']:.4f}")
-        if cpd == 40:
-            rows.append(relative_row(name, f"drag coefficient, D/h = {cpd}", sm["drag_coefficient"], SCHAFER_TUREK_CD,
-                                     "-", 0.03, src,
-                                     f"error {sm['drag_coefficient'] / SCHAFER_TUREK_CD - 1:+.2%}; " + note))
+        quantity = f"drag coefficient, D/h = {cpd}, {label[constraint]}"
+        if (constraint, cpd) == ("blend", 20):
+            rows.append(comparison_row(name, quantity, sm["drag_coefficient"], SCHAFER_TUREK_CD, "-", src, note))
         else:
-            rows.append(comparison_row(name, f"drag coefficient, D/h = {cpd}", sm["drag_coefficient"],
-                                       SCHAFER_TUREK_CD, "-", src, note))
-    e20 = abs(res[20]["drag_coefficient"] - SCHAFER_TUREK_CD)
-    e40 = abs(res[40]["drag_coefficient"] - SCHAFER_TUREK_CD)
-    order = math.log(e20 / e40) / math.log(2.0) if e40 > 0 else float("inf")
-    rows.append(comparison_row(name, "observed order of the drag error (D/h = 20 -> 40, against the reference)",
-                               order, 1.0, "-", "the velocity correction smears the surface over a cell: first order "
-                               "expected", f"errors {e20:.4f}, {e40:.4f}"))
-    rows.append(comparison_row(name, "lift coefficient, D/h = 40", res[40]["lift_coefficient"], SCHAFER_TUREK_CL, "-",
-                               "Schäfer & Turek (1996) band 0.0104-0.0110; John (2004) 0.010619"))
+            rows.append(relative_row(name, quantity, sm["drag_coefficient"], SCHAFER_TUREK_CD, "-", 0.03, src,
+                                     f"error {sm['drag_coefficient'] / SCHAFER_TUREK_CD - 1:+.2%}; " + note))
+    for key in (("blend", 40), ("exact", 20)):
+        rows.append(comparison_row(name, f"lift coefficient, D/h = {key[1]}, {label[key[0]]}",
+                                   runs[key]["lift_coefficient"], SCHAFER_TUREK_CL, "-",
+                                   "Schäfer & Turek (1996) band 0.0104-0.0110; John (2004) 0.010619"))
     return rows
 
 
