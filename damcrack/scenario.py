@@ -611,7 +611,8 @@ class GrainsNumerics(_Strict):
     constraint: Literal["auto", "blend", "exact"] = "auto"
     constraint_tolerance: float = Field(1e-5, gt=0, le=1e-2)
     pressure_correction: Literal["auto", "incremental", "non-incremental"] = Field(
-        "auto", description="incremental: dt-independent steady states through inflow/outflow sides (auto uses it there)")
+        "auto", description="incremental: steady states that do not depend on dt next to walls and open sides; auto uses it "
+                "there with implicit viscosity and the exact multiplier (or no particles)")
 
 
 class GrainsRun(_Strict):

@@ -194,6 +194,34 @@ def test_parabolic_inflow_profile_is_the_discrete_poiseuille_profile():
              inflow_profile={(1, 0): "parabolic"})
 
 
+def _channel_steady_state(viscous, dt, pressure_correction="auto", steps=1000):
+    """Plane Poiseuille flow through a parabolic inflow and an outflow side (32 x 8 cells):
+    the x-velocity on the faces after ``steps`` steps of ``dt``."""
+    nx, ny, U = 32, 8, 1.0
+    inflow = np.zeros((3, 2, 3))
+    inflow[0, 0, 0] = U
+    g = Grid((nx, ny, 1), 1.0 / ny, boundaries=((INFLOW, OUTFLOW), (WALL, WALL), (PERIODIC, PERIODIC)),
+             inflow_velocity=inflow, inflow_profile={(0, 0): "parabolic"})
+    s = FlowSolver(g, FluidProperties(1.0, 0.2), numerics=Numerics(viscous=viscous, dt_max=dt,
+                                                                    pressure_correction=pressure_correction))
+    for _ in range(steps):
+        s.step(dt)
+    return s.u[0][G:G + nx + 1, G:G + ny, G].copy()
+
+
+def test_implicit_viscosity_on_open_sides_has_the_explicit_steady_state():
+    """The transform solve with lifted inflow/wall/outflow values and the incremental pressure
+    correction reaches the steady state of forward Euler whatever the step; the non-incremental
+    form misses it by its splitting error theta dt nu Lap grad(p)."""
+    # 15 s is 30 decay times of the slowest viscous mode, H^2 / (pi^2 nu)
+    explicit = _channel_steady_state("explicit", 0.009, steps=1667)
+    for viscous, dt in (("crank-nicolson", 0.06), ("backward-euler", 0.1)):  # 3 and 6.7 x the explicit step
+        implicit = _channel_steady_state(viscous, dt, steps=int(15 / dt))
+        assert np.abs(implicit - explicit).max() < 1e-8  # measured 2e-13 (CN) and 1.6e-9 (BE, still settling)
+    lagged = _channel_steady_state("crank-nicolson", 0.06, "non-incremental", steps=250)
+    assert np.abs(lagged - explicit).max() > 1e-4
+
+
 def test_schafer_turek_cylinder_drag_at_20_cells_per_diameter():
     """Benchmark 2D-1 (Re = 20) at D/h = 20 with the report's correction and Crank-Nicolson
     viscosity: the drag coefficient averaged over the last second within 3 % of the reference

@@ -147,11 +147,10 @@ def fixed_body_coefficients(case: GrainCase, s: FlowSolver) -> dict:
     """Drag and lift coefficients of the one fixed body of ``cylinder-channel`` and
     ``settling-frame`` (or of a 3D case set up alike): C = 2 F / (rho U^2 D) per unit depth in 2D,
     C = 2 F / (rho U^2 pi D^2 / 4) in 3D, averaged over the records of the last
-    ``window`` seconds. The hydrodynamic force is the momentum the velocity correction (Eq. 48)
-    takes out of the fluid in one step; at steady state it alternates from step to step about
-    its mean (standard deviation 20 % of the mean in the Schäfer-Turek case at D/h = 20, 9 % at
-    D/h = 40), so the mean over the window is reported, with the standard deviation of the
-    records."""
+    ``window`` seconds, with the standard deviation of the records. With the report's correction
+    (Eq. 48) the force is the momentum the correction takes out of the fluid in one step, which
+    scatters from step to step about its mean: in the Schäfer-Turek case by 0.7 % of the mean
+    (D/h = 20) with Crank-Nicolson viscosity, and by 20 % with forward Euler."""
     info = case.info
     t = np.array(s.history.time)
     f = np.array(s.history.force_hydro)[:, 0, :]

@@ -94,7 +94,7 @@ class Numerics:
     workers: int = -1  # FFT threads
     constraint: str = "auto"  # "blend": Eq. 48; "exact": Krylov-solved multiplier; auto: exact if all fixed
     # "incremental" | "non-incremental" | "auto" (see the module docstring): auto is incremental
-    # with implicit viscosity, inflow/outflow sides, and the exact multiplier or no particles
+    # with implicit viscosity, a wall or open side, and the exact multiplier or no particles
     pressure_correction: str = "auto"
     constraint_tolerance: float = 1e-5  # constraint residual of the exact solve, relative to sqrt(n) max|u|
 
@@ -446,9 +446,8 @@ class FlowSolver:
 
     def _outflow_faces(self, c):
         """Normal velocity on an outflow side: the zero-gradient value u_n = u_{n-1} of the
-        predictor (the projection then corrects it). Updating that face by its own explicit
-        momentum equation instead let a sawtooth mode across the outflow grow (plane Poiseuille
-        flow, 64 x 16 cells: |u - profile| reached 2.5 U at the outflow)."""
+        predictor, which the projection then corrects; the same in the explicit and the implicit
+        path (the implicit solve has no unknown there)."""
         grid = self.grid
         if grid.periodic(c):
             return
@@ -950,11 +949,13 @@ class FlowSolver:
     _snapshot_state = None
 
     def _snapshot(self):
-        return (self.time, self.step_count, [u.copy() for u in self.u], self.particles.copy())
+        # the pressure is state of the incremental correction
+        return (self.time, self.step_count, [u.copy() for u in self.u], self.particles.copy(), self.pressure.copy())
 
     def _restore(self, snap):
-        self.time, self.step_count, u, part = snap
+        self.time, self.step_count, u, part, pressure = snap
         self.u = u
+        self.pressure = pressure
         part.extra = self.particles.extra
         self.particles = part
         if self.dem is not None:

@@ -211,14 +211,16 @@ SCHAFER_TUREK_CL = 0.010618937712
 @case("grains.schafer_turek_cylinder", quick=False)
 def schafer_turek_cylinder():
     """Fixed cylinder in a channel with a parabolic inflow (Schäfer & Turek 1996, 2D-1, Re = 20),
-    Crank-Nicolson viscosity: the drag coefficient with the report's correction (Eq. 48) at
-    D/h = 20 and 40 and with the exact multiplier at D/h = 20, and the lift (comparison only)."""
+    Crank-Nicolson viscosity: the drag coefficient with the report's correction (Eq. 48) and with
+    the exact multiplier at D/h = 20 and 40, the exact multiplier's observed order, and the lift
+    (comparison only). About 10 min, 8 of them the exact multiplier at D/h = 40."""
     name = "grains.schafer_turek_cylinder"
     src = "Schäfer & Turek (1996) benchmark 2D-1 (band 5.57-5.59); John (2004) reference 5.5795"
     runs = {}
     for key, params in ((("blend", 20), {"cells_per_diameter": 20, "end_time_s": 4.0}),
                         (("blend", 40), {"cells_per_diameter": 40, "end_time_s": 3.0}),
-                        (("exact", 20), {"cells_per_diameter": 20, "end_time_s": 3.0, "constraint": "exact"})):
+                        (("exact", 20), {"cells_per_diameter": 20, "end_time_s": 3.0, "constraint": "exact"}),
+                        (("exact", 40), {"cells_per_diameter": 40, "end_time_s": 3.0, "constraint": "exact"})):
         _, runs[key] = run_case(build_case("cylinder-channel", params))
     label = {"blend": "the report's correction", "exact": "exact multiplier"}
     rows = []
@@ -232,7 +234,15 @@ def schafer_turek_cylinder():
         else:
             rows.append(relative_row(name, quantity, sm["drag_coefficient"], SCHAFER_TUREK_CD, "-", 0.03, src,
                                      f"error {sm['drag_coefficient'] / SCHAFER_TUREK_CD - 1:+.2%}; " + note))
-    for key in (("blend", 40), ("exact", 20)):
+    e20 = abs(runs[("exact", 20)]["drag_coefficient"] - SCHAFER_TUREK_CD)
+    e40 = abs(runs[("exact", 40)]["drag_coefficient"] - SCHAFER_TUREK_CD)
+    order = math.log(e20 / e40) / math.log(2.0) if e40 > 0 else float("inf")
+    rows.append(comparison_row(name, "observed order of the exact multiplier's drag error (D/h = 20 -> 40, against "
+                               "the reference)", order, 2.0, "-", "second-order ghost-point interface",
+                               f"errors {e20:.4f}, {e40:.4f}; the correction's: "
+                               f"{abs(runs[('blend', 20)]['drag_coefficient'] - SCHAFER_TUREK_CD):.4f}, "
+                               f"{abs(runs[('blend', 40)]['drag_coefficient'] - SCHAFER_TUREK_CD):.4f}"))
+    for key in (("blend", 40), ("exact", 40)):
         rows.append(comparison_row(name, f"lift coefficient, D/h = {key[1]}, {label[key[0]]}",
                                    runs[key]["lift_coefficient"], SCHAFER_TUREK_CL, "-",
                                    "Schäfer & Turek (1996) band 0.0104-0.0110; John (2004) 0.010619"))
