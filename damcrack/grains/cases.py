@@ -229,6 +229,18 @@ def dkt_case(params: dict | None = None) -> GrainCase:
                      info={"diameter": d, "kinematic_viscosity": nu, "offset": offset}, contacts=contacts)
 
 
+def _averaging_params(params: dict, end_default: float, window_default: float) -> tuple[float, float, float]:
+    """end_time_s, window_s (the averaging window at the end of the run, shorter than the run)
+    and cfl of the fixed-body cases."""
+    end = _param(params, "end_time_s", end_default, 0.01, 100.0)
+    window = _param(params, "window_s", window_default, 0.0, 100.0)
+    cfl = _param(params, "cfl", 0.5, 0.01, 0.85)
+    if window >= end:
+        raise InputError("parameters.window_s", f"{window} is not shorter than end_time_s = {end}",
+                         f"0 to {end} (exclusive)")
+    return end, window, cfl
+
+
 def cylinder_channel_case(params: dict | None = None) -> GrainCase:
     """Schäfer & Turek (1996) benchmark 2D-1 (steady, Re = 20); see the module docstring."""
     params = dict(params or {})
@@ -237,12 +249,7 @@ def cylinder_channel_case(params: dict | None = None) -> GrainCase:
     constraint = params.get("constraint", "blend")
     if constraint not in ("blend", "exact"):
         raise InputError("parameters.constraint", f"{constraint!r}", "blend, exact")
-    end = _param(params, "end_time_s", 4.0, 0.01, 100.0)
-    window = _param(params, "window_s", 1.0, 0.0, 100.0)
-    cfl = _param(params, "cfl", 0.5, 0.01, 0.85)
-    if window >= end:
-        raise InputError("parameters.window_s", f"{window} is not shorter than end_time_s = {end}",
-                         f"0 to {end} (exclusive)")
+    end, window, cfl = _averaging_params(params, 4.0, 1.0)
     d, height, length, u_max = 0.1, 0.41, 2.2, 0.3
     ny = int(round(height / (d / cpd)))
     h = height / ny  # the channel height fixes the cell: D/h = cpd to within 1 %
@@ -268,12 +275,7 @@ def settling_frame_case(params: dict | None = None) -> GrainCase:
     cpd = _param(params, "cells_per_diameter", 16, 4, 128, integer=True)
     reynolds = _param(params, "reynolds", 17.3, 0.01, 200.0)
     ratio = _param(params, "density_ratio", 1.25, 1.0001, 20.0)
-    end = _param(params, "end_time_s", 1.5, 0.01, 100.0)
-    window = _param(params, "window_s", 0.5, 0.0, 100.0)
-    cfl = _param(params, "cfl", 0.5, 0.01, 0.85)
-    if window >= end:
-        raise InputError("parameters.window_s", f"{window} is not shorter than end_time_s = {end}",
-                         f"0 to {end} (exclusive)")
+    end, window, cfl = _averaging_params(params, 1.5, 0.5)
     d, width, nu, rho_f = 0.0025, 0.02, 1e-5, 1000.0
     speed = reynolds * nu / d
     h = d / cpd
