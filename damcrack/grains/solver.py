@@ -809,9 +809,12 @@ class FlowSolver:
         # velocities only
         self._exact_guess = sol if p.fixed.all() else None
         matvec(sol)
+        # the step's projection potential is that of u0 plus that of the multiplier's part (the
+        # matvecs only set the latter)
         if self.incremental_pressure:
-            # the step's projection potential is that of u0 plus that of the multiplier's part
             self.pressure += rho * (phi0 + self._last_phi) / dt
+        else:
+            self.pressure = rho * (phi0 + self._last_phi) / dt
         for c in range(nd):
             self.u[c] += u0[c]
             fill_ghosts(self.grid, c, self.u[c])
