@@ -100,11 +100,16 @@ class Grid:
         stop = n if hi in (WALL, INFLOW) else n + 1
         return start, stop
 
-    def boundary_values(self, comp: int, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    def boundary_values(self, comp: int, axis: int, homogeneous: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Prescribed values of component ``comp`` on the low and high sides of ``axis``, as
         arrays over the padded extents of the two other axes (in the order of
-        :func:`fill_ghosts`' transposed view); cached."""
+        :func:`fill_ghosts`' transposed view); ``homogeneous``: the same arrays of zeros. Cached."""
         key = (comp, axis)
+        if homogeneous:
+            zkey = (comp, axis, "zero")
+            if zkey not in self._boundary_values:
+                self._boundary_values[zkey] = tuple(np.zeros_like(v) for v in self.boundary_values(comp, axis))
+            return self._boundary_values[zkey]
         if key not in self._boundary_values:
             others = [b for b in range(3) if b != axis]
             pad = self.component_shape(comp)
@@ -146,9 +151,7 @@ def fill_ghosts(grid: Grid, comp: int, arr: np.ndarray, homogeneous: bool = Fals
         lo, hi = grid.boundaries[a]
         order = {0: (0, 1, 2), 1: (1, 0, 2), 2: (2, 0, 1)}[a]
         view = arr.transpose(order)
-        vlo, vhi = grid.boundary_values(comp, a)
-        if homogeneous:
-            vlo, vhi = np.zeros_like(vlo), np.zeros_like(vhi)
+        vlo, vhi = grid.boundary_values(comp, a, homogeneous)
         fill_line(view, grid.shape[a], lo, hi, a == comp, vlo, vhi)
 
 
@@ -240,9 +243,15 @@ def pressure_kinds(grid: Grid) -> tuple[str, str, str]:
         if lo == PERIODIC:
             kinds.append("fft")
             continue
-        dl, dh = lo == OUTFLOW, hi == OUTFLOW
-        kinds.append({(False, False): "dct2", (False, True): "dct4", (True, False): "dst4", (True, True): "dst2"}[(dl, dh)])
+        kinds.append(_cell_centred_kind(lo == OUTFLOW, hi == OUTFLOW))
     return tuple(kinds)
+
+
+def _cell_centred_kind(dirichlet_low: bool, dirichlet_high: bool) -> str:
+    """The real transform of cell-centred unknowns with a Dirichlet (ghost = -interior) or
+    Neumann (ghost = interior) closure on each side."""
+    return {(False, False): "dct2", (False, True): "dct4", (True, False): "dst4",
+            (True, True): "dst2"}[(dirichlet_low, dirichlet_high)]
 
 
 def velocity_kinds(grid: Grid, comp: int) -> tuple[tuple[str, str, str], tuple[int, int, int]]:
@@ -264,25 +273,15 @@ def velocity_kinds(grid: Grid, comp: int) -> tuple[tuple[str, str, str], tuple[i
             n.append(na - 1)
         else:
             lo, hi = grid.boundaries[a]
-            neumann = (lo == OUTFLOW, hi == OUTFLOW)
-            kinds.append({(False, False): "dst2", (True, False): "dct4", (False, True): "dst4",
-                          (True, True): "dct2"}[neumann])
+            kinds.append(_cell_centred_kind(lo != OUTFLOW, hi != OUTFLOW))
             n.append(na)
     return tuple(kinds), tuple(n)
 
 
 def helmholtz_inner_slices(grid: Grid, comp: int) -> tuple[slice, slice, slice]:
     """Padded-array slices of the unknowns of :func:`velocity_kinds` for component ``comp``."""
-    out = []
-    for b in range(3):
-        nb = grid.shape[b]
-        if grid.periodic(b):
-            out.append(slice(GHOSTS, GHOSTS + nb))
-        elif b == comp:
-            out.append(slice(GHOSTS + 1, GHOSTS + nb))
-        else:
-            out.append(slice(GHOSTS, GHOSTS + nb))
-    return tuple(out)
+    return tuple(slice(GHOSTS + (1 if b == comp and not grid.periodic(b) else 0), GHOSTS + grid.shape[b])
+                 for b in range(3))
 
 
 def helmholtz_lifting(grid: Grid, comp: int, u: np.ndarray, homogeneous: bool) -> np.ndarray | None:

@@ -144,25 +144,19 @@ def summarise(case: GrainCase, s: FlowSolver, stop: str, wall: float, steady_cha
 
 
 def fixed_body_coefficients(case: GrainCase, s: FlowSolver) -> dict:
-    """Drag and lift coefficients of the one fixed body of ``cylinder-channel`` and
-    ``settling-frame`` (or of a 3D case set up alike): C = 2 F / (rho U^2 D) per unit depth in 2D,
-    C = 2 F / (rho U^2 pi D^2 / 4) in 3D, averaged over the records of the last
+    """Drag and lift coefficients of the one fixed body of the 2D cases ``cylinder-channel`` and
+    ``settling-frame``, C = 2 F / (rho U^2 D) per unit depth, averaged over the records of the last
     ``window`` seconds, with the standard deviation of the records. With the report's correction
     (Eq. 48) the force is the momentum the correction takes out of the fluid in one step, which
     scatters from step to step about its mean: in the Schäfer-Turek case by 0.7 % of the mean
     (D/h = 20) with Crank-Nicolson viscosity, and by 20 % with forward Euler."""
     info = case.info
     t = np.array(s.history.time)
-    f = np.array(s.history.force_hydro)[:, 0, :]
-    area = info["diameter"]
-    if s.grid.ndim == 2:
-        f = f / s.grid.spacing  # per unit depth
-    else:
-        area = math.pi * info["diameter"] ** 2 / 4.0
+    f = np.array(s.history.force_hydro)[:, 0, :] / s.grid.spacing  # per unit depth
     sel = t > t[-1] - info["window"] - 1e-12
     if not sel.any():
         sel = t == t[-1]
-    scale = 0.5 * s.fluid.density * info["reference_velocity"] ** 2 * area
+    scale = 0.5 * s.fluid.density * info["reference_velocity"] ** 2 * info["diameter"]
     drag = info["drag_sign"] * f[sel, info["drag_axis"]]
     lift = f[sel, info["lift_axis"]]
     out = {"drag_coefficient": float(drag.mean() / scale), "drag_coefficient_std": float(drag.std() / scale),

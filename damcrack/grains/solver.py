@@ -205,7 +205,9 @@ class FlowSolver:
         bounded = any(k != PERIODIC for b in grid.boundaries for k in b)
         self.incremental_pressure = pc == "incremental" or (
             pc == "auto" and bounded and self.theta > 0 and (constraint == "exact" or no_bodies))
-        self._grad_scratch = [np.zeros(grid.component_shape(c)) for c in range(3)]
+        # -dt grad(p^n)/rho per component (incremental form only: three full arrays)
+        self._grad_scratch = ([np.zeros(grid.component_shape(c)) for c in range(self.ndim)]
+                              if self.incremental_pressure else [])
         self.velocity_solvers = []
         self._homogeneous = False  # inside the multiplier's matvec: boundary values taken as zero
         if self.theta > 0:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -138,7 +139,10 @@ def convergence_cubic():
 GLOWINSKI_RE = 17.3
 
 
+@functools.lru_cache(maxsize=None)
 def _settling(cpd):
+    """The falling disk's summary (read only): glowinski_disk, settling_refinement and
+    settling_frame all need d/h = 16, run once per process."""
     _, sm = run_case(build_case("settling", {"cells_per_diameter": cpd}))
     return sm
 
