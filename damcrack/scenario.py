@@ -595,11 +595,35 @@ class GrainsFluid(_Strict):
 
 
 class GrainsParticle(_Strict):
-    center_m: list[float] = Field(min_length=2, max_length=3)
-    radius_m: float = Field(gt=0, le=10.0)
+    center_m: list[float] = Field(min_length=2, max_length=3, description="centroid")
+    shape: Literal["sphere", "ellipse", "polygon"] = Field(
+        "sphere", description="sphere (a disk in 2D); ellipse and convex polygon are 2D, report's correction only")
+    radius_m: Optional[float] = Field(None, gt=0, le=10.0, description="sphere radius")
+    semi_axes_m: Optional[list[float]] = Field(None, min_length=2, max_length=2, description="ellipse [a, b]")
+    vertices_m: Optional[list[list[float]]] = Field(
+        None, min_length=3, max_length=64, description="convex polygon [[x, y], ...] about any origin (the centroid is placed at center_m)")
+    angle_deg: float = Field(0.0, ge=-360, le=360, description="orientation of the body x axis (ellipse, polygon)")
     density_kg_per_m3: float = Field(2650.0, gt=0, le=1e5)
     fixed: bool = False
     velocity_m_per_s: list[float] = Field([0.0, 0.0, 0.0], min_length=2, max_length=3)
+
+    @model_validator(mode="after")
+    def _shape_fields(self):
+        need = {"sphere": "radius_m", "ellipse": "semi_axes_m", "polygon": "vertices_m"}[self.shape]
+        if getattr(self, need) is None:
+            raise ValueError(f"a {self.shape} particle needs {need}")
+        for other in {"radius_m", "semi_axes_m", "vertices_m"} - {need}:
+            if getattr(self, other) is not None:
+                raise ValueError(f"{other} does not apply to a {self.shape} particle (it takes {need})")
+        if self.semi_axes_m is not None and min(self.semi_axes_m) <= 0:
+            raise ValueError("semi_axes_m must be positive")
+        if self.vertices_m is not None:
+            if any(len(v) != 2 for v in self.vertices_m):
+                raise ValueError("vertices_m: each vertex is [x, y]")
+            from .grains.particles import polygon_properties
+
+            polygon_properties(self.vertices_m)  # ValueError if degenerate or not convex
+        return self
 
 
 class GrainsNumerics(_Strict):
@@ -626,7 +650,8 @@ class GrainsRun(_Strict):
 class GrainsScenario(_Strict):
     """A grain-scale run: a canned case with parameters, or a custom grid + particles."""
 
-    case: Literal["settling", "packed-bed", "cubic-array", "custom"] = "custom"
+    case: Literal["settling", "packed-bed", "cubic-array", "dkt", "cylinder-channel", "settling-frame",
+                  "shear-rotation", "custom"] = "custom"
     parameters: dict[str, float | int | str] = {}
     grid: Optional[GrainsGrid] = None
     fluid: GrainsFluid = GrainsFluid()

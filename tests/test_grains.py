@@ -311,3 +311,111 @@ def test_free_sphere_settles_in_a_tube_with_zero_net_flow():
     r = settling_in_tube_run(0.25, cells_per_diameter=4, steps=4)
     assert r["solver"].particles.velocity[0, 2] < 0
     assert 0.8 < r["ratio"] < 1.2
+
+
+@pytest.mark.parametrize("shape", ["ellipse", "square", "triangle"])
+def test_non_spherical_fractions_integrate_to_the_area_and_its_moments(shape):
+    """2D ellipse and convex polygons, rotated: the face fractions sum to the section area and
+    their first moment about the centroid vanishes; the polar moment matches the closed form."""
+    n, h = 64, 1.0 / 64
+    g = Grid((n, n, 1), h)
+    centre = [[0.47, 0.52, 0.0]]
+    if shape == "ellipse":
+        p = Particles.ellipses(centre, [0.2, 0.1], 1000.0, True, angle=0.7)
+        area, polar = np.pi * 0.02, np.pi * 0.02 * (0.04 + 0.01) / 4
+    else:
+        k = 4 if shape == "square" else 3
+        phi = np.arange(k) * 2 * np.pi / k
+        verts = 0.2 * np.column_stack([np.cos(phi), np.sin(phi)]) + [0.05, -0.02]  # off-centre on purpose
+        p = Particles.polygons(centre, verts, 1000.0, True, angle=0.3)
+        area = 0.5 * k * 0.04 * np.sin(2 * np.pi / k)
+        side = 2 * 0.2 * np.sin(np.pi / k)
+        polar = area * side**2 * (1 + 3 / np.tan(np.pi / k) ** 2) / 24  # regular k-gon about its centre
+    assert p.section_area[0] == pytest.approx(area, rel=1e-12)
+    assert p.section_polar[0] == pytest.approx(polar, rel=1e-12)
+    s = FlowSolver(g, FluidProperties(1000.0, 1e-3), p, numerics=Numerics(subsamples=8))
+    s._update_boxes()
+    for c in range(2):
+        k0, m = s.face_starts[c], s.face_counts[c]
+        f, r = s.face_frac[k0:k0 + m], s.face_r[k0:k0 + m]
+        assert f.sum() * h * h == pytest.approx(area, rel=3e-3)
+        assert abs((f[:, None] * r[:, :2]).sum(axis=0)).max() * h * h < 1e-3 * area * 0.2
+        assert (f * (r[:, :2] ** 2).sum(axis=1)).sum() * h * h == pytest.approx(polar, rel=1e-2)
+    frac = s.solid_fraction()
+    assert frac.sum() * h * h == pytest.approx(area, rel=3e-3)
+
+
+def test_polygon_and_ellipse_inputs():
+    from damcrack.grains.particles import polygon_properties
+
+    with pytest.raises(ValueError, match="not convex"):
+        polygon_properties([[0, 0], [2, 0], [1, 0.3], [2, 2], [0, 2]])
+    with pytest.raises(ValueError, match="zero area"):
+        polygon_properties([[0, 0], [1, 1], [2, 2]])
+    planes_cw = polygon_properties([[0, 0], [0, 1], [1, 1], [1, 0]])[0]  # clockwise input
+    assert (planes_cw[:, 2] > 0).all()
+    g3 = Grid((16, 16, 16), 0.01)
+    fl = FluidProperties(1000.0, 1e-3)
+    ell = Particles.ellipses([[0.08, 0.08, 0.08]], [0.03, 0.02], 1000.0)
+    with pytest.raises(InputError, match="particles.shape"):
+        FlowSolver(g3, fl, ell)
+    g2 = Grid((16, 16, 1), 0.01)
+    with pytest.raises(InputError, match="numerics.constraint"):
+        FlowSolver(g2, fl, Particles.ellipses([[0.08, 0.08, 0]], [0.03, 0.02], 1000.0),
+                   numerics=Numerics(constraint="exact"))
+    with pytest.raises(InputError, match="cells per"):  # 2 x 0.015 / 0.01 = 3 cells across the minor axis
+        FlowSolver(g2, fl, Particles.ellipses([[0.08, 0.08, 0]], [0.04, 0.015], 1000.0))
+    with pytest.raises(InputError, match="parameters.shape"):
+        build_case("shear-rotation", {"shape": "star"})
+
+
+def test_custom_scenario_with_an_ellipse_and_a_polygon(tmp_path):
+    from damcrack.cli import main
+
+    toml = tmp_path / "shapes.toml"
+    toml.write_text("""
+[grid]
+cells = [48, 32]
+spacing_m = 1e-4
+boundaries = { x = ["periodic", "periodic"], y = ["wall", "wall"] }
+
+[fluid]
+viscosity_pa_s = 1e-3
+body_force_pa_per_m = [10.0, 0.0, 0.0]
+
+[[particles]]
+shape = "ellipse"
+center_m = [1.2e-3, 1.6e-3]
+semi_axes_m = [6e-4, 3e-4]
+angle_deg = 30
+density_kg_per_m3 = 1500
+
+[[particles]]
+shape = "polygon"
+center_m = [3.4e-3, 1.6e-3]
+vertices_m = [[0, 0], [8e-4, 0], [4e-4, 7e-4]]
+fixed = true
+
+[run]
+max_steps = 10
+""")
+    assert main(["grains", "run", str(toml), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "o" / "history.nc") as ds:
+        q = ds["orientation"].values[-1]
+    assert q.shape == (2, 4)
+    assert 2 * np.degrees(np.arctan2(q[0, 3], q[0, 0])) != pytest.approx(30.0, abs=1e-12)  # the ellipse turned
+    bad = tmp_path / "bad.toml"
+    bad.write_text(toml.read_text().replace("semi_axes_m = [6e-4, 3e-4]", "radius_m = 3e-4"))
+    assert main(["grains", "run", str(bad), "--out", str(tmp_path / "o2"), "--quiet"]) == 2
+
+
+def test_ellipse_in_shear_follows_jeffery_at_8_cells_per_diameter():
+    """Coarse and short: the rotation rate with the major axis along the flow and across it
+    (Jeffery: G/(r^2 + 1) and G r^2/(r^2 + 1)); the full half turn is grains.jeffery_ellipse."""
+    _, sm = run_case(build_case("shear-rotation", {"shape": "ellipse", "cells_per_diameter": 8, "turns": 0.55}))
+    rot = sm["rotation"]
+    assert rot["half_turn_time"] == pytest.approx(rot["jeffery_half_turn_time"], rel=0.05)
+    bins, jeffery = np.array(rot["bin_rates_over_half_rate"]), np.array(rot["jeffery_bin_rates_over_half_rate"])
+    assert bins.max() / bins.min() == pytest.approx(jeffery.max() / jeffery.min(), rel=0.15)  # 3.39

@@ -18,6 +18,11 @@ builder that turns a scenario into a solver.
   frame (walls and inflow moving at -U, outflow below): its steady drag against its buoyant
   weight tells which falling speed the fluid solver balances, independently of the free-body
   coupling.
+- ``shear-rotation``: a neutrally buoyant ellipse, square, equilateral triangle or disk (2D) at
+  the centre of plane Couette flow (walls at y = 0 and H moving at -+U, periodic in x), creeping
+  flow: Jeffery's (1922) orbit for the ellipse, dtheta/dt = -G (r^2 sin^2 theta + cos^2 theta) /
+  (r^2 + 1), period 2 pi (r + 1/r) / G; a shape with three-fold or higher symmetry turns at the
+  fluid's rate -G/2 at every orientation (Bretherton 1962).
 - ``dkt``: drafting, kissing and tumbling of two disks (Glowinski, Pan, Hesla, Joseph &
   Periaux 2001): d = 0.2 cm in a 2 x 8 cm closed channel, rho_s = 1.01, rho_f = 1 g/cm^3,
   nu = 0.01 cm^2/s, released at rest at (1.0, 6.8) and (0.999, 7.2) cm, with DEM contacts.
@@ -36,7 +41,8 @@ from .grid import BOUNDARY_NAMES, INFLOW, OUTFLOW, PERIODIC, WALL, Grid
 from .particles import Particles
 from .solver import FluidProperties, Numerics
 
-CASE_NAMES = ("settling", "packed-bed", "cubic-array", "dkt", "cylinder-channel", "settling-frame")
+CASE_NAMES = ("settling", "packed-bed", "cubic-array", "dkt", "cylinder-channel", "settling-frame", "shear-rotation")
+SHEAR_SHAPES = ("ellipse", "square", "triangle", "disk")
 
 
 @dataclass
@@ -62,6 +68,7 @@ class GrainCase:
     info: dict = field(default_factory=dict)  # case-specific data the diagnostics need
     contacts: object = None  # a contacts.ContactMaterial: DEM contacts sub-stepped in the fluid step
     initial_velocity: tuple | None = None  # uniform initial fluid velocity [m/s] (default at rest)
+    initial_shear: tuple | None = None  # (rate [1/s], y0 [m]): initial u_x = rate (y - y0) on top
 
 
 def _param(params: dict, name: str, default, lo, hi, integer=False):
@@ -295,8 +302,62 @@ def settling_frame_case(params: dict | None = None) -> GrainCase:
                      initial_velocity=(0.0, -speed, 0.0))
 
 
+def shear_rotation_case(params: dict | None = None) -> GrainCase:
+    """A free, neutrally buoyant 2D body at the centre of plane Couette flow; see the module
+    docstring. Sizes are in its equal-area diameter d (the ellipse: semi-axes d sqrt(r) / 2 and
+    d / (2 sqrt(r)); the square: side d sqrt(pi) / 2; the triangle likewise by area);
+    ``reynolds`` = G (d/2)^2 / nu; ``height`` = H / d, the box 2 H long; ``turns`` = run time in
+    Jeffery periods (ellipse) or in 2 pi / (G/2) (the others)."""
+    params = dict(params or {})
+    _check_params(params, {"shape", "aspect_ratio", "cells_per_diameter", "reynolds", "height", "turns", "angle_deg",
+                           "cfl"}, "shear-rotation")
+    shape = params.get("shape", "ellipse")
+    if shape not in SHEAR_SHAPES:
+        raise InputError("parameters.shape", f"{shape!r}", ", ".join(SHEAR_SHAPES))
+    ratio = _param(params, "aspect_ratio", 2.0, 1.0, 10.0)
+    cpd = _param(params, "cells_per_diameter", 16, 6, 128, integer=True)
+    reynolds = _param(params, "reynolds", 0.1, 1e-4, 50.0)
+    height = _param(params, "height", 8.0, 3.0, 64.0)
+    turns = _param(params, "turns", 0.5, 0.01, 20.0)
+    angle = math.radians(_param(params, "angle_deg", 0.0, -360.0, 360.0))
+    cfl = _param(params, "cfl", 0.5, 0.01, 0.85)
+    d, rho, rate = 1e-3, 1000.0, 1.0  # G = 1/s: times are in units of 1/G
+    nu = rate * (d / 2) ** 2 / reynolds
+    h = d / cpd
+    ny = int(round(height * cpd))
+    nx = 2 * ny
+    H = ny * h
+    centre = [nx * h / 2, H / 2, 0.0]
+    if shape == "ellipse":
+        particles = Particles.ellipses([centre], [d * math.sqrt(ratio) / 2, d / (2 * math.sqrt(ratio))], rho,
+                                       angle=angle)
+        period = 2 * math.pi * (ratio + 1 / ratio) / rate
+    elif shape == "disk":
+        particles = Particles([centre], d / 2, rho, False)
+        period = 4 * math.pi / rate
+    else:
+        sides = 4 if shape == "square" else 3
+        # regular polygon of area pi d^2 / 4: circumradius R with (sides/2) R^2 sin(2 pi / sides) = area
+        R = math.sqrt(math.pi * d * d / 4 / (0.5 * sides * math.sin(2 * math.pi / sides)))
+        phi = np.arange(sides) * 2 * math.pi / sides + (math.pi / 4 if sides == 4 else math.pi / 2)
+        particles = Particles.polygons([centre], R * np.column_stack([np.cos(phi), np.sin(phi)]), rho, angle=angle)
+        period = 4 * math.pi / rate
+    inflow = np.zeros((3, 2, 3))
+    inflow[1, 0, 0] = -rate * H / 2  # u = G (y - H/2): the lower wall moves to -x, the upper to +x
+    inflow[1, 1, 0] = rate * H / 2
+    grid = Grid((nx, ny, 1), h, boundaries=((PERIODIC, PERIODIC), (INFLOW, INFLOW), (PERIODIC, PERIODIC)),
+                inflow_velocity=inflow)
+    return GrainCase("shear-rotation", grid, FluidProperties(rho, rho * nu), particles,
+                     Numerics(cfl=cfl, constraint="blend"),
+                     RunControl(end_time=turns * period, output_interval=0.0),
+                     info={"shape": shape, "aspect_ratio": ratio if shape == "ellipse" else 1.0, "shear_rate": rate,
+                           "period": period, "diameter": d, "reynolds": reynolds, "height": height},
+                     initial_shear=(rate, H / 2))
+
+
 BUILDERS = {"settling": settling_case, "packed-bed": packed_bed_case, "cubic-array": cubic_array_case,
-            "dkt": dkt_case, "cylinder-channel": cylinder_channel_case, "settling-frame": settling_frame_case}
+            "dkt": dkt_case, "cylinder-channel": cylinder_channel_case, "settling-frame": settling_frame_case,
+            "shear-rotation": shear_rotation_case}
 
 
 def build_case(name: str, params: dict | None = None) -> GrainCase:
@@ -328,10 +389,7 @@ def case_from_scenario(scn) -> GrainCase:
     grid = Grid(tuple(cells), g.spacing_m, tuple(g.origin_m), tuple(boundaries), inflow, profile)
     plist = scn.particles
     if plist:
-        pos = np.array([list(p.center_m) + [0.0] * (3 - len(p.center_m)) for p in plist])
-        vel = np.array([list(p.velocity_m_per_s) + [0.0] * (3 - len(p.velocity_m_per_s)) for p in plist])
-        particles = Particles(pos, [p.radius_m for p in plist], [p.density_kg_per_m3 for p in plist],
-                              [p.fixed for p in plist], velocity=vel)
+        particles = _scenario_particles(plist)
     else:
         particles = Particles(np.zeros((0, 3)), np.zeros(0), np.zeros(0), np.zeros(0, bool))
     n = scn.numerics
@@ -342,6 +400,28 @@ def case_from_scenario(scn) -> GrainCase:
     return GrainCase("custom", grid, FluidProperties(f.density_kg_per_m3, f.viscosity_pa_s), particles, numerics,
                      _run_control(scn.run, RunControl()), body_force=tuple(f.body_force_pa_per_m),
                      gravity=tuple(f.gravity_m_per_s2))
+
+
+def _scenario_particles(plist) -> Particles:
+    """Particles of a custom scenario: spheres, or (2D) ellipses and convex polygons."""
+    pos = np.array([list(p.center_m) + [0.0] * (3 - len(p.center_m)) for p in plist])
+    vel = np.array([list(p.velocity_m_per_s) + [0.0] * (3 - len(p.velocity_m_per_s)) for p in plist])
+    dens = np.array([p.density_kg_per_m3 for p in plist])
+    fixed = np.array([p.fixed for p in plist])
+    if all(p.shape == "sphere" for p in plist):
+        return Particles(pos, [p.radius_m for p in plist], dens, fixed, velocity=vel)
+    if any(len(p.center_m) == 3 for p in plist if p.shape != "sphere"):
+        raise InputError("particles.shape", "ellipses and polygons are 2D shapes", "a 2D grid with [x, y] centres")
+    parts = []
+    for i, p in enumerate(plist):  # a handful of particles, each with its own shape arrays
+        one = dict(position=pos[i:i + 1], density=dens[i], fixed=bool(fixed[i]), velocity=vel[i:i + 1])
+        if p.shape == "ellipse":
+            parts.append(Particles.ellipses(angle=math.radians(p.angle_deg), semi_axes=p.semi_axes_m, **one))
+        elif p.shape == "polygon":
+            parts.append(Particles.polygons(angle=math.radians(p.angle_deg), vertices=p.vertices_m, **one))
+        else:
+            parts.append(Particles(pos[i:i + 1], p.radius_m, dens[i], bool(fixed[i]), velocity=vel[i:i + 1]))
+    return Particles.concatenate(parts)
 
 
 def _run_control(run, base: RunControl) -> RunControl:

@@ -141,3 +141,55 @@ def dkt_events(time, position, diameter) -> dict:
     return {"dkt_min_gap_over_d": float(gap[k] / diameter), "dkt_kiss_time_s": float(time[k]),
             "dkt_swap_time_s": float(time[swapped[0]]) if swapped.size else None,
             "dkt_max_lateral_displacement_m": float(lateral)}
+
+
+def jeffery_rate(theta, shear_rate: float, aspect_ratio: float):
+    """Jeffery's (1922) rotation rate of an ellipse of axis ratio r in simple shear u = G y,
+    creeping flow: dtheta/dt = -G (r^2 sin^2 theta + cos^2 theta) / (r^2 + 1) (theta the major
+    axis from the flow direction); r = 1 gives the fluid's rate -G/2."""
+    r2 = aspect_ratio * aspect_ratio
+    return -shear_rate * (r2 * np.sin(theta) ** 2 + np.cos(theta) ** 2) / (r2 + 1.0)
+
+
+def rotation_in_shear(time, angle, shear_rate: float, aspect_ratio: float, symmetry: int, bins: int = 8) -> dict:
+    """Rotation of a free body in simple shear from its orientation history.
+
+    * ``half_turn_time``: time to turn by pi from the start (None if the run is shorter), against
+      Jeffery's pi (r + 1/r) / G;
+    * ``mean_rate_over_half_rate``: mean |dtheta/dt| / (G/2) over the run;
+    * binned rates: |dtheta/dt| averaged over ``bins`` orientation bins per symmetry period
+      (2 pi / symmetry; an ellipse has symmetry 2), each bin's mean as the angle it turned through
+      over the time it spent there (this averages the step-to-step noise of the cut cells);
+      ``rate_spread`` = (max - min) / mean of the bins, and ``jeffery_bin_error`` the largest
+      relative difference from Jeffery's bin means (the same average of his rate)."""
+    t = np.asarray(time, float)
+    th = np.unwrap(np.asarray(angle, float))
+    turned = -(th - th[0])  # clockwise in u = G y is negative about z
+    out = {"turned_rad": float(turned[-1]), "half_rate": 0.5 * shear_rate}
+    jeff_half = math.pi * (aspect_ratio + 1.0 / aspect_ratio) / shear_rate
+    out["jeffery_half_turn_time"] = jeff_half
+    out["half_turn_time"] = float(np.interp(math.pi, turned, t)) - float(t[0]) if turned[-1] >= math.pi else None
+    out["mean_rate_over_half_rate"] = float(turned[-1] / (t[-1] - t[0]) / (0.5 * shear_rate))
+    period = 2.0 * math.pi / symmetry
+    width = period / bins
+    phase = np.mod(-th, period)  # clockwise orientation within one symmetry period
+    k = np.minimum((phase / width).astype(int), bins - 1)
+    dt = np.diff(t)
+    dturn = np.diff(turned)
+    kb = k[:-1]
+    spent = np.bincount(kb, weights=dt, minlength=bins)
+    swept = np.bincount(kb, weights=dturn, minlength=bins)
+    ok = spent > 0
+    rate = np.where(ok, swept / np.where(ok, spent, 1.0), np.nan)
+    out["bin_rates_over_half_rate"] = (rate / (0.5 * shear_rate)).tolist()
+    if ok.sum() >= 2:
+        r = rate[ok]
+        out["rate_spread"] = float((r.max() - r.min()) / r.mean())
+        # Jeffery's bin means the same way: width / time to cross the bin (the rate is even in theta)
+        q = (np.arange(64) + 0.5) / 64
+        edges = np.arange(bins)[:, None] * width + q[None, :] * width
+        crossing = (width / 64 / np.abs(jeffery_rate(edges, shear_rate, aspect_ratio))).sum(axis=1)
+        jr = width / crossing
+        out["jeffery_bin_rates_over_half_rate"] = (jr / (0.5 * shear_rate)).tolist()
+        out["jeffery_bin_error"] = float(np.max(np.abs(r / jr[ok] - 1.0)))
+    return out

@@ -169,11 +169,54 @@ def _sphere_fraction(dx, dy, dz, radius, h, ndim, nsub):
     return inside / (nsub * nsub * nsub)
 
 
+@njit(cache=True, inline="always")
+def _inside_body(xb, yb, kind, semi, planes, count):
+    """Whether the body-frame point (xb, yb) is inside a 2D ELLIPSE (kind 1) or convex POLYGON
+    (kind 2: inside every half-plane n . x <= d)."""
+    if kind == 1:
+        qa = xb / semi[0]
+        qb = yb / semi[1]
+        return qa * qa + qb * qb <= 1.0
+    for k in range(count):
+        if planes[k, 0] * xb + planes[k, 1] * yb > planes[k, 2]:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _body_fraction(dx, dy, dz, p, shape_id, radius, inner, semi, planes, n_planes, rot, h, ndim, nsub):
+    """Volume fraction of the cell centred at (dx, dy, dz) from particle p's centre: spheres by
+    :func:`_sphere_fraction`; 2D ellipses and convex polygons by nsub^2 sub-cell samples rotated
+    into the body frame (rot[p] = cos, sin of the orientation angle), exactly 0 beyond the
+    circumscribed and 1 inside the inscribed circle's cell-diagonal margin."""
+    kind = shape_id[p]
+    if kind == 0:
+        return _sphere_fraction(dx, dy, dz, radius[p], h, ndim, nsub)
+    dist = np.sqrt(dx * dx + dy * dy)
+    half_diag = 0.70710678118654757 * h
+    if dist - radius[p] >= half_diag:
+        return 0.0
+    if inner[p] - dist >= half_diag:
+        return 1.0
+    c = rot[p, 0]
+    s = rot[p, 1]
+    step = h / nsub
+    start = -0.5 * h + 0.5 * step
+    inside = 0
+    for a in range(nsub):
+        x = dx + start + a * step
+        for b in range(nsub):
+            y = dy + start + b * step
+            if _inside_body(c * x + s * y, -s * x + c * y, kind, semi[p], planes[p], n_planes[p]):
+                inside += 1
+    return inside / (nsub * nsub)
+
+
 @njit(parallel=True, cache=True)
 def particle_face_lists(position, radius, box_lo, box_n, offset, origin, h, cells, periodic, ndim, nsub,
-                        flat, frac, rvec, count):
+                        flat, frac, rvec, count, shape_id, inner, semi, planes, n_planes, rot):
     """One pass over every particle's bounding box per component: the faces it covers
-    (phi > 0, by :func:`_sphere_fraction`) with a valid wrapped index, as segment p * 3 + c of
+    (phi > 0, by :func:`_body_fraction`) with a valid wrapped index, as segment p * 3 + c of
     the flat lists starting at ``offset[p] + c * box size`` (the box size bounds the segment):
     padded flat index, volume fraction, offset from the centre; ``count[p * 3 + c]`` entries.
     Built once a step and shared by the momentum integrals and the blend."""
@@ -206,7 +249,8 @@ def particle_face_lists(position, radius, box_lo, box_n, offset, origin, h, cell
                         if K < 0:
                             continue
                         rz = origin[2] + (ic - G + (0.0 if c == 2 else 0.5)) * h - position[p, 2] if ndim == 3 else 0.0
-                        f = _sphere_fraction(rx, ry, rz, radius[p], h, ndim, nsub)
+                        f = _body_fraction(rx, ry, rz, p, shape_id, radius, inner, semi, planes, n_planes, rot, h,
+                                           ndim, nsub)
                         if f == 0.0:
                             continue
                         k = start + m
@@ -284,7 +328,8 @@ def particle_blend(ux, uy, uz, starts, counts, flat, frac, rvec, velocity, omega
 
 
 @njit(cache=True)
-def solid_fraction_cells(position, radius, box_lo, box_n, origin, h, shape, periodic, ndim, nsub, out):
+def solid_fraction_cells(position, radius, box_lo, box_n, origin, h, shape, periodic, ndim, nsub, out, shape_id, inner,
+                         semi, planes, n_planes, rot):
     """Cell-centred solid fraction summed over particles (for output and porosity). Serial: it
     accumulates into shared cells, and it runs only when outputs are written."""
     for p in range(position.shape[0]):
@@ -306,7 +351,8 @@ def solid_fraction_cells(position, radius, box_lo, box_n, origin, h, shape, peri
                     if K < 0:
                         continue
                     z = origin[2] + (ic - G + 0.5) * h - position[p, 2]
-                    out[I - G, J - G, K - G] += _sphere_fraction(x, y, z, radius[p], h, ndim, nsub)
+                    out[I - G, J - G, K - G] += _body_fraction(x, y, z, p, shape_id, radius, inner, semi, planes,
+                                                               n_planes, rot, h, ndim, nsub)
 
 
 @njit(cache=True, inline="always")

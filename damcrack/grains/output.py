@@ -9,6 +9,7 @@ import numpy as np
 
 from ..io import atomic_write, save_figure, write_text
 from . import diagnostics
+from .particles import ELLIPSE, POLYGON, polygon_vertices
 
 
 def write_vtk(path, solver) -> Path:
@@ -62,15 +63,18 @@ def write_history(path, solver, case_name: str) -> Path:
             "position": (("time", "particle", "component"), stack(h.position)),
             "velocity": (("time", "particle", "component"), stack(h.velocity)),
             "angular_velocity": (("time", "particle", "component"), stack(h.omega)),
+            "orientation": (("time", "particle", "quaternion"),
+                            np.array(h.orientation) if n and npart and h.orientation else np.zeros((n, npart, 4))),
             "hydrodynamic_force": (("time", "particle", "component"), stack(h.force_hydro)),
             "hydrodynamic_torque": (("time", "particle", "component"), stack(h.torque_hydro)),
         },
-        coords={"time": np.array(h.time), "particle": np.arange(npart), "component": comp},
+        coords={"time": np.array(h.time), "particle": np.arange(npart), "component": comp,
+                "quaternion": ["w", "x", "y", "z"]},
         attrs={"case": case_name, "source": "damcrack grains", "units": "SI; 2D forces per cell-thick slab",
                "grid": solver.grid.describe()},
     )
     for k, u in {"dt": "s", "superficial_velocity": "m/s", "max_divergence": "1/s", "kinetic_energy": "J",
-                 "position": "m", "velocity": "m/s", "angular_velocity": "rad/s", "hydrodynamic_force": "N",
+                 "position": "m", "velocity": "m/s", "angular_velocity": "rad/s", "orientation": "1", "hydrodynamic_force": "N",
                  "hydrodynamic_torque": "N m"}.items():
         ds[k].attrs["units"] = u
     return atomic_write(path, lambda tmp: ds.to_netcdf(tmp, engine="netcdf4"))
@@ -108,8 +112,21 @@ def plot_field(path, solver, title: str = "") -> Path:
                    colors="w", linewidths=0.4)
     part = solver.particles
     zmid = g.origin[2] + (k + 0.5) * g.spacing
+    from matplotlib.patches import Ellipse, Polygon
+
+    angles = part.angle()
     for i in range(part.count):
         r = part.radius[i]
+        if part.shape_id[i] == ELLIPSE:
+            a, b = part.semi_axes[i]
+            ax.add_patch(Ellipse(part.position[i, :2], 2 * a, 2 * b, angle=np.degrees(angles[i]), fill=False, ec="r",
+                                 lw=0.8))
+            continue
+        if part.shape_id[i] == POLYGON:
+            c, s = np.cos(angles[i]), np.sin(angles[i])
+            verts = polygon_vertices(part.planes[i, : part.n_planes[i]]) @ np.array([[c, s], [-s, c]])
+            ax.add_patch(Polygon(verts + part.position[i, :2], closed=True, fill=False, ec="r", lw=0.8))
+            continue
         if g.ndim == 3:
             dz = part.position[i, 2] - zmid
             if abs(dz) >= r:

@@ -12,6 +12,7 @@ import numpy as np
 from ..io import write_json
 from . import diagnostics
 from .cases import GrainCase
+from .grid import GHOSTS as G
 from .grid import fill_ghosts
 from .solver import FlowSolver
 
@@ -23,6 +24,12 @@ def make_solver(case: GrainCase) -> FlowSolver:
         for c in range(s.ndim):
             s.u[c][...] = case.initial_velocity[c]
             fill_ghosts(s.grid, c, s.u[c])
+    if case.initial_shear is not None:
+        rate, y0 = case.initial_shear
+        g = s.grid
+        y = g.origin[1] + (np.arange(s.u[0].shape[1]) - G + 0.5) * g.spacing
+        s.u[0][...] += rate * (y - y0)[None, :, None]
+        fill_ghosts(g, 0, s.u[0])
     return s
 
 
@@ -133,6 +140,14 @@ def summarise(case: GrainCase, s: FlowSolver, stop: str, wall: float, steady_cha
         out["final_position_m"] = p.position[0].tolist()
     if case.name in ("cylinder-channel", "settling-frame") and s.history.force_hydro:
         out.update(fixed_body_coefficients(case, s))
+    if case.name == "shear-rotation" and len(s.history.orientation) > 2:
+        info = case.info
+        q = np.array(s.history.orientation)[:, 0, :]
+        angle = 2.0 * np.arctan2(q[:, 3], q[:, 0])
+        symmetry = {"ellipse": 2, "square": 4, "triangle": 3, "disk": 8}[info["shape"]]
+        out["rotation"] = diagnostics.rotation_in_shear(np.array(s.history.time), angle, info["shear_rate"],
+                                                        info["aspect_ratio"], symmetry)
+        out["particle_reynolds_shear"] = info["reynolds"]
     if case.name == "dkt" and s.history.position:
         out.update(diagnostics.dkt_events(np.array(s.history.time), np.array(s.history.position),
                                           case.info["diameter"]))

@@ -124,6 +124,7 @@ class History:
     position: list = field(default_factory=list)
     velocity: list = field(default_factory=list)
     omega: list = field(default_factory=list)
+    orientation: list = field(default_factory=list)
     force_hydro: list = field(default_factory=list)
     torque_hydro: list = field(default_factory=list)
 
@@ -157,6 +158,7 @@ class FlowSolver:
         # given one (the report prescribes the superficial velocity this way)
         self.flow_rate = flow_rate
         self.driving_gradient = None
+        self._contacts = contacts
         self._check_inputs()
         self.u = [np.zeros(grid.component_shape(c)) for c in range(3)]
         self.pressure = np.zeros(grid.shape)
@@ -182,7 +184,7 @@ class FlowSolver:
             raise InputError("numerics.constraint", f"unknown {constraint!r}", "auto, blend, exact")
         if constraint == "auto":
             fixed_bed = (self.particles.count > 0 or bool(self.tubes)) and bool(self.particles.fixed.all())
-            constraint = "exact" if fixed_bed and self.theta > 0 else "blend"
+            constraint = "exact" if fixed_bed and self.theta > 0 and self.particles.spherical else "blend"
         if (self.tubes or self.flow_rate is not None) and constraint != "exact":
             raise InputError("numerics.constraint", "tube walls and a prescribed flow rate need the exact multiplier",
                              "'exact' (fixed particles, periodic or wall sides)")
@@ -241,10 +243,20 @@ class FlowSolver:
         if p.count == 0:
             return
         h = g.spacing
-        cells_per_d = 2 * p.radius.min() / h
+        cells_per_d = 2 * p.inner_radius.min() / h
         if cells_per_d < 4:
-            raise InputError("particles.radius", f"{cells_per_d:.2f} cells per diameter is below the resolution limit",
-                             ">= 4 cells per diameter")
+            raise InputError("particles.radius", f"{cells_per_d:.2f} cells per (inscribed) diameter is below the "
+                             "resolution limit", ">= 4 cells per diameter")
+        if not p.spherical:
+            # the ghost-point rows (exact multiplier), the contact laws and the 3D inertia are
+            # written for spheres; ellipses and convex polygons are 2D, with the report's correction
+            if self.ndim != 2:
+                raise InputError("particles.shape", "ellipses and polygons are 2D shapes", "sphere in 3D")
+            if num.constraint == "exact":
+                raise InputError("numerics.constraint", "'exact' with non-spherical particles",
+                                 "blend (the exact multiplier's ghost rows are written for spheres)")
+            if self._contacts is not None:
+                raise InputError("contacts", "DEM contacts with non-spherical particles", "spheres/disks only")
         lo = np.asarray(g.origin)
         hi = lo + g.lengths
         for a in range(self.ndim):
@@ -319,7 +331,7 @@ class FlowSolver:
         self.face_counts = np.zeros(3 * n, np.int64)
         kernels.particle_face_lists(p.position, p.radius, self.box_lo, self.box_n, self.box_offset, self.origin, h,
                                     self.shape_arr, self.periodic, self.ndim, self.numerics.subsamples,
-                                    self.face_flat, self.face_frac, self.face_r, self.face_counts)
+                                    self.face_flat, self.face_frac, self.face_r, self.face_counts, *self._shape_args())
         self._faces_valid = True
 
     def solid_fraction(self) -> np.ndarray:
@@ -330,8 +342,17 @@ class FlowSolver:
             if not self._faces_valid:
                 self._update_boxes()
             kernels.solid_fraction_cells(p.position, p.radius, self.box_lo, self.box_n, self.origin, self.grid.spacing,
-                                         self.shape_arr, self.periodic, self.ndim, self.numerics.subsamples, out)
+                                         self.shape_arr, self.periodic, self.ndim, self.numerics.subsamples, out,
+                                         *self._shape_args())
         return out
+
+    def _shape_args(self):
+        """Shape arrays of the volume-fraction kernels (see :func:`kernels._body_fraction`)."""
+        p = self.particles
+        theta = p.angle()
+        rot = np.ascontiguousarray(np.column_stack([np.cos(theta), np.sin(theta)]))
+        return (p.shape_id, p.inner_radius, np.ascontiguousarray(p.semi_axes), np.ascontiguousarray(p.planes),
+                p.n_planes, rot)
 
     # --- time step ------------------------------------------------------------------------
     def max_velocity(self) -> float:
@@ -909,7 +930,10 @@ class FlowSolver:
             self._check_inside()
             return
         p.position[idx] += 0.5 * dt * (p.velocity[idx] + old_velocity)
-        p.orientation[idx] = quaternion_step(p.orientation[idx], p.omega[idx], dt)
+        # trapezoidal in the angular velocity too (second order; only shapes other than spheres
+        # feel the orientation)
+        spin = p.omega[idx] if old_omega is None else 0.5 * (p.omega[idx] + old_omega)
+        p.orientation[idx] = quaternion_step(p.orientation[idx], spin, dt)
         self._check_inside()
 
     def _check_inside(self):
@@ -1090,5 +1114,6 @@ class FlowSolver:
         h.position.append(p.position.copy())
         h.velocity.append(p.velocity.copy())
         h.omega.append(p.omega.copy())
+        h.orientation.append(p.orientation.copy())
         h.force_hydro.append(p.force_hydro.copy())
         h.torque_hydro.append(p.torque_hydro.copy())

@@ -206,6 +206,86 @@ def settling_frame():
     return rows
 
 
+JEFFERY_SRC = "Jeffery (1922), 2D ellipse: half turn pi (r + 1/r) / G in creeping shear flow"
+
+
+def _shear(params):
+    _, sm = run_case(build_case("shear-rotation", params))
+    return sm
+
+
+def _half_turn_rows(name, label, sm, rtol=0.03):
+    rot = sm["rotation"]
+    t_half, ref = rot["half_turn_time"], rot["jeffery_half_turn_time"]
+    computed = t_half if t_half is not None else float("nan")
+    return relative_row(name, f"ellipse r = 2 half-turn time, {label}", computed, ref, "1/G", rtol, JEFFERY_SRC,
+                        f"error {computed / ref - 1:+.2%}; {sm['steps']} steps, Re = G (d/2)^2 / nu = "
+                        f"{sm['particle_reynolds_shear']:g}, walls at 4 d either side")
+
+
+@case("grains.jeffery_ellipse")
+def jeffery_ellipse():
+    """A free, neutrally buoyant ellipse (axis ratio 2) at the centre of plane Couette flow, 2D,
+    the report's correction (Eq. 48), Crank-Nicolson viscosity, d/h = 16 (d the equal-area
+    diameter; 5.7 cells across the minor axis), Re = 0.1: the
+    time to turn by pi against Jeffery's orbit, and the rotation rate averaged over 8 orientation
+    bins against Jeffery's rate averaged the same way (comparison)."""
+    name = "grains.jeffery_ellipse"
+    sm = _shear({"shape": "ellipse", "cells_per_diameter": 16, "turns": 0.55})
+    rows = [_half_turn_rows(name, "d/h = 16, cfl 0.5", sm)]
+    rot = sm["rotation"]
+    rows.append(comparison_row(name, "largest binned rotation-rate error against Jeffery, d/h = 16, cfl 0.5",
+                               1.0 + rot["jeffery_bin_error"], 1.0, "-", JEFFERY_SRC,
+                               "bins of pi/8; rates / (G/2): " + ", ".join(f"{v:.3f}" for v in rot["bin_rates_over_half_rate"])
+                               + " against " + ", ".join(f"{v:.3f}" for v in rot["jeffery_bin_rates_over_half_rate"])))
+    return rows
+
+
+@case("grains.jeffery_time_step", quick=False)
+def jeffery_time_step():
+    """The ellipse of ``grains.jeffery_ellipse`` at smaller steps and at d/h = 32: the report's
+    correction makes the orbit depend on the time step, through the viscous length sqrt(nu dt)
+    per step relative to d (comparison row at Re = 0.01, where nu is 10 times larger). About 2.5 min."""
+    name = "grains.jeffery_time_step"
+    rows = []
+    for cfl in (0.25, 0.125):
+        sm = _shear({"shape": "ellipse", "cells_per_diameter": 16, "turns": 0.55, "cfl": cfl})
+        rows.append(_half_turn_rows(name, f"d/h = 16, cfl {cfl}", sm))
+    sm = _shear({"shape": "ellipse", "cells_per_diameter": 32, "turns": 0.55})
+    rows.append(_half_turn_rows(name, "d/h = 32, cfl 0.5", sm))
+    sm = _shear({"shape": "ellipse", "cells_per_diameter": 16, "turns": 0.55, "reynolds": 0.01})
+    rot = sm["rotation"]
+    t_half = rot["half_turn_time"] if rot["half_turn_time"] is not None else float("nan")
+    rows.append(comparison_row(name, "ellipse half-turn time at Re = 0.01 (nu x 10), d/h = 16, cfl 0.5", t_half,
+                               rot["jeffery_half_turn_time"], "1/G", JEFFERY_SRC,
+                               "sqrt(nu dt) = 0.44 d per step against 0.14 d at Re = 0.1: the report's correction "
+                               "relaxes the rigid motion over that length"))
+    return rows
+
+
+@case("grains.symmetric_rotation")
+def symmetric_rotation():
+    """A free square and a free equilateral triangle (neutrally buoyant, 2D) in plane Couette
+    flow at Re = 0.1, d/h = 16 (equal-area diameter), the report's correction: a body with
+    three-fold or higher rotational symmetry turns at the fluid's rate G/2 at every orientation
+    in creeping flow (Bretherton 1962: the strain cannot couple to its rotation). Mean rate over
+    half a turn, and the spread of the rate over 8 orientation bins of one symmetry period; the
+    disk as the control."""
+    name = "grains.symmetric_rotation"
+    src = "Bretherton (1962): rotation at the fluid's rate G/2 for n-fold symmetry, n >= 3"
+    rows = []
+    for shape in ("square", "triangle", "disk"):
+        sm = _shear({"shape": shape, "cells_per_diameter": 16, "turns": 0.5})
+        rot = sm["rotation"]
+        rows.append(relative_row(name, f"{shape}: mean rotation rate / (G/2)", rot["mean_rate_over_half_rate"], 1.0,
+                                 "-", 0.02, src, f"{sm['steps']} steps, turned {rot['turned_rad']:.3f} rad"))
+        if shape != "disk":
+            rows.append(Row(name, f"{shape}: spread of the rate over orientation, (max - min) / mean", rot["rate_spread"],
+                            0.0, "-", "below 0.02", bool(rot["rate_spread"] < 0.02), src,
+                            "bins / (G/2): " + ", ".join(f"{v:.3f}" for v in rot["bin_rates_over_half_rate"])))
+    return rows
+
+
 # Schäfer & Turek (1996), benchmark 2D-1: participants' band for the drag coefficient 5.57-5.59,
 # lift 0.0104-0.0110; the reference values of the refined computations (John 2004)
 SCHAFER_TUREK_CD = 5.57953523384
