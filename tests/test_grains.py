@@ -360,9 +360,11 @@ def test_polygon_and_ellipse_inputs():
     with pytest.raises(InputError, match="particles.shape"):
         FlowSolver(g3, fl, ell)
     g2 = Grid((16, 16, 1), 0.01)
-    with pytest.raises(InputError, match="numerics.constraint"):
+    with pytest.raises(InputError, match="contacts"):
+        from damcrack.grains.contacts import ContactMaterial
+
         FlowSolver(g2, fl, Particles.ellipses([[0.08, 0.08, 0]], [0.03, 0.02], 1000.0),
-                   numerics=Numerics(constraint="exact"))
+                   contacts=ContactMaterial(model="linear", normal_stiffness=10.0))
     with pytest.raises(InputError, match="cells per"):  # 2 x 0.015 / 0.01 = 3 cells across the minor axis
         FlowSolver(g2, fl, Particles.ellipses([[0.08, 0.08, 0]], [0.04, 0.015], 1000.0))
     with pytest.raises(InputError, match="parameters.shape"):
@@ -419,3 +421,50 @@ def test_ellipse_in_shear_follows_jeffery_at_8_cells_per_diameter():
     assert rot["half_turn_time"] == pytest.approx(rot["jeffery_half_turn_time"], rel=0.05)
     bins, jeffery = np.array(rot["bin_rates_over_half_rate"]), np.array(rot["jeffery_bin_rates_over_half_rate"])
     assert bins.max() / bins.min() == pytest.approx(jeffery.max() / jeffery.min(), rel=0.15)  # 3.39
+
+
+def test_body_surface_is_the_closest_point_of_ellipses_and_polygons():
+    from damcrack.grains.kernels import _body_surface
+    from damcrack.grains.particles import polygon_properties
+
+    rng = np.random.default_rng(3)
+    a, b = 2.0, 0.7
+    t = np.linspace(0.0, 2 * np.pi, 400_001)
+    rim = np.column_stack([a * np.cos(t), b * np.sin(t)])
+    square = polygon_properties([[0, 0], [2, 0], [2, 1], [0, 1]])[0]  # [-1, 1] x [-0.5, 0.5] about its centroid
+    for _ in range(100):
+        x, y = rng.uniform(-a, a), rng.uniform(-b, b)
+        if (x / a) ** 2 + (y / b) ** 2 < 1:
+            sx, sy, nx, ny, depth = _body_surface(x, y, 1, np.array([a, b]), square, 0)
+            assert depth == pytest.approx(np.sqrt(((rim - [x, y]) ** 2).sum(axis=1)).min(), abs=1e-6)
+            assert (sx / a) ** 2 + (sy / b) ** 2 == pytest.approx(1.0, abs=1e-12)
+            assert np.hypot(nx, ny) == pytest.approx(1.0) and nx * sx / a**2 + ny * sy / b**2 > 0
+        x, y = rng.uniform(-1, 1), rng.uniform(-0.5, 0.5)
+        sx, sy, nx, ny, depth = _body_surface(x, y, 2, np.array([a, b]), square, 4)
+        assert depth == pytest.approx(min(1 - abs(x), 0.5 - abs(y)), abs=1e-14)
+        assert max(abs(sx) - 1.0, abs(sy) - 0.5) == pytest.approx(0.0, abs=1e-14)
+
+
+def test_exact_multiplier_in_2d_keeps_a_sheared_start():
+    """Plane Couette flow (moving walls, initial linear profile) past a fixed disk with the exact
+    multiplier: the speed stays at the wall speed. The z ghost layers of a 2D run once doubled
+    every step here (they were added to themselves), and the step collapsed after 20 steps."""
+    case = build_case("shear-rotation", {"shape": "disk", "cells_per_diameter": 8, "turns": 0.1, "constraint": "exact"})
+    case.particles.fixed[:] = True
+    s = make_solver(case)
+    wall = 0.5 * case.info["shear_rate"] * s.grid.lengths[1]
+    for _ in range(25):
+        s.step()
+    assert s.max_velocity() < 1.1 * wall
+    assert s.dt_prev == pytest.approx(0.5 * s.grid.spacing / s.max_velocity(), rel=0.05)
+
+
+def test_free_ellipse_with_the_exact_multiplier_starts_at_jefferys_slow_rate():
+    """Ghost points on an ellipse, free body: aligned with the flow it turns at about
+    G/(r^2 + 1) (Jeffery; 0.2 G for r = 2), not at a disk's G/2 nor at rest. At this coarse level
+    (2.8 cells across the semi-minor axis) it is 0.179 G; the accuracy is in grains.jeffery_exact."""
+    _, sm = run_case(build_case("shear-rotation", {"shape": "ellipse", "cells_per_diameter": 8, "turns": 0.04,
+                                                   "constraint": "exact", "reynolds": 0.01}))
+    rot = sm["rotation"]
+    rate = rot["mean_rate_over_half_rate"] * rot["half_rate"]
+    assert 0.15 < rate < 0.25

@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
+from .diagnostics import jeffery_rate
 from .grid import BOUNDARY_NAMES, INFLOW, OUTFLOW, PERIODIC, WALL, Grid
 from .particles import Particles
 from .solver import FluidProperties, Numerics
@@ -310,10 +311,13 @@ def shear_rotation_case(params: dict | None = None) -> GrainCase:
     Jeffery periods (ellipse) or in 2 pi / (G/2) (the others)."""
     params = dict(params or {})
     _check_params(params, {"shape", "aspect_ratio", "cells_per_diameter", "reynolds", "height", "turns", "angle_deg",
-                           "cfl"}, "shear-rotation")
+                           "cfl", "constraint"}, "shear-rotation")
     shape = params.get("shape", "ellipse")
     if shape not in SHEAR_SHAPES:
         raise InputError("parameters.shape", f"{shape!r}", ", ".join(SHEAR_SHAPES))
+    constraint = params.get("constraint", "blend")
+    if constraint not in ("blend", "exact"):
+        raise InputError("parameters.constraint", f"{constraint!r}", "blend, exact")
     ratio = _param(params, "aspect_ratio", 2.0, 1.0, 10.0)
     cpd = _param(params, "cells_per_diameter", 16, 6, 128, integer=True)
     reynolds = _param(params, "reynolds", 0.1, 1e-4, 50.0)
@@ -342,13 +346,16 @@ def shear_rotation_case(params: dict | None = None) -> GrainCase:
         phi = np.arange(sides) * 2 * math.pi / sides + (math.pi / 4 if sides == 4 else math.pi / 2)
         particles = Particles.polygons([centre], R * np.column_stack([np.cos(phi), np.sin(phi)]), rho, angle=angle)
         period = 4 * math.pi / rate
+    # the body starts turning at its creeping-flow rate (Jeffery's at the start angle; G/2 for the
+    # others), so the run measures the orbit and not the spin-up from rest
+    particles.omega[:, 2] = jeffery_rate(angle, rate, ratio) if shape == "ellipse" else -0.5 * rate
     inflow = np.zeros((3, 2, 3))
     inflow[1, 0, 0] = -rate * H / 2  # u = G (y - H/2): the lower wall moves to -x, the upper to +x
     inflow[1, 1, 0] = rate * H / 2
     grid = Grid((nx, ny, 1), h, boundaries=((PERIODIC, PERIODIC), (INFLOW, INFLOW), (PERIODIC, PERIODIC)),
                 inflow_velocity=inflow)
     return GrainCase("shear-rotation", grid, FluidProperties(rho, rho * nu), particles,
-                     Numerics(cfl=cfl, constraint="blend"),
+                     Numerics(cfl=cfl, constraint=constraint),
                      RunControl(end_time=turns * period, output_interval=0.0),
                      info={"shape": shape, "aspect_ratio": ratio if shape == "ellipse" else 1.0, "shear_rate": rate,
                            "period": period, "diameter": d, "reynolds": reynolds, "height": height},

@@ -183,6 +183,62 @@ def _inside_body(xb, yb, kind, semi, planes, count):
     return True
 
 
+@njit(cache=True)
+def _body_surface(xb, yb, kind, semi, planes, count):
+    """Closest surface point (sx, sy), outward unit normal (nx, ny) and depth of a body-frame
+    point inside a 2D ELLIPSE or convex POLYGON.
+
+    Polygon: the nearest edge line (largest n . x - d, all <= 0 inside); the foot of the
+    perpendicular lies on that edge for a convex polygon. Ellipse (semi-axes a, b): the foot
+    (a^2 x / (t + a^2), b^2 y / (t + b^2)) with t in (-min(a, b)^2, 0] the root of
+    (a x / (t + a^2))^2 + (b y / (t + b^2))^2 = 1 (decreasing in t), by bisection; a point on
+    an axis is nudged off it by 1e-12 of the axis so that the root is bracketed."""
+    if kind == 2:
+        best = -1e300
+        kb = 0
+        for k in range(count):
+            sd = planes[k, 0] * xb + planes[k, 1] * yb - planes[k, 2]
+            if sd > best:
+                best = sd
+                kb = k
+        nx, ny = planes[kb, 0], planes[kb, 1]
+        return xb - best * nx, yb - best * ny, nx, ny, -best
+    a, b = semi[0], semi[1]
+    x0 = abs(xb)
+    y0 = abs(yb)
+    tiny = 1e-12 * max(a, b)
+    if a >= b and y0 < tiny:
+        y0 = tiny
+    if b > a and x0 < tiny:
+        x0 = tiny
+    m = min(a, b)
+    lo = -m * m * (1.0 - 1e-15)
+    hi = 0.0
+    for _ in range(100):
+        t = 0.5 * (lo + hi)
+        fa = a * x0 / (t + a * a)
+        fb = b * y0 / (t + b * b)
+        if fa * fa + fb * fb > 1.0:
+            lo = t
+        else:
+            hi = t
+        if hi - lo <= 1e-15 * m * m:
+            break
+    t = 0.5 * (lo + hi)
+    sx = a * a * x0 / (t + a * a)
+    sy = b * b * y0 / (t + b * b)
+    gx = sx / (a * a)
+    gy = sy / (b * b)
+    gn = np.sqrt(gx * gx + gy * gy)
+    nx, ny = gx / gn, gy / gn
+    depth = np.sqrt((sx - x0) ** 2 + (sy - y0) ** 2)
+    if xb < 0.0:
+        sx, nx = -sx, -nx
+    if yb < 0.0:
+        sy, ny = -sy, -ny
+    return sx, sy, nx, ny, depth
+
+
 @njit(cache=True, inline="always")
 def _body_fraction(dx, dy, dz, p, shape_id, radius, inner, semi, planes, n_planes, rot, h, ndim, nsub):
     """Volume fraction of the cell centred at (dx, dy, dz) from particle p's centre: spheres by
@@ -390,7 +446,8 @@ def _image_stencil(c, xi, yi, zi, origin, h, shape, periodic, s1, s2, ndim, cols
 
 @njit(cache=True)
 def ghost_rows(c, position, radius, box_lo, box_n, origin, h, shape, periodic, padded_shape, ndim,
-               rows_face, rows_particle, cols, weights, counts, r_surface, r_face):
+               rows_face, rows_particle, cols, weights, counts, r_surface, r_face, shape_id, semi, planes, n_planes,
+               rot):
     """Sharp-interface constraint rows of component ``c`` for fixed rigid particles
     (ghost-point immersed boundary, Tseng & Ferziger 2003, on the staggered faces).
 
@@ -403,6 +460,9 @@ def ghost_rows(c, position, radius, box_lo, box_n, origin, h, shape, periodic, p
     ``r_surface[k]`` is the surface point and ``r_face[k]`` the face centre, both relative to
     the particle centre (for the rigid velocity and the torque).
     Returns the number of rows; a face inside two particles is listed once (first particle).
+    2D ellipses and convex polygons (``shape_id`` 1, 2): the inside test, the closest surface
+    point and its outward normal in the body frame (:func:`_body_surface`), the image point at
+    x + 2 depth n.
     """
     nrow = 0
     s0, s1, s2 = padded_shape[0], padded_shape[1], padded_shape[2]
@@ -430,8 +490,13 @@ def ghost_rows(c, position, radius, box_lo, box_n, origin, h, shape, periodic, p
                     z = 0.0
                     if ndim == 3:
                         z = origin[2] + (ic - G + (0.0 if c == 2 else 0.5)) * h - X2
+                    kind = shape_id[p]
                     dist = np.sqrt(x * x + y * y + z * z)
                     if dist >= r:
+                        continue
+                    cs, sn = rot[p, 0], rot[p, 1]
+                    if kind != 0 and not _inside_body(cs * x + sn * y, -sn * x + cs * y, kind, semi[p], planes[p],
+                                                      n_planes[p]):
                         continue
                     flat = (I * s1 + J) * s2 + K
                     if seen[flat]:
@@ -447,7 +512,11 @@ def ghost_rows(c, position, radius, box_lo, box_n, origin, h, shape, periodic, p
                                 yn += sgn * h
                             else:
                                 zn += sgn * h
-                            if xn * xn + yn * yn + zn * zn >= r * r:
+                            if kind == 0:
+                                if xn * xn + yn * yn + zn * zn >= r * r:
+                                    ghost = True
+                            elif not _inside_body(cs * xn + sn * yn, -sn * xn + cs * yn, kind, semi[p], planes[p],
+                                                  n_planes[p]):
                                 ghost = True
                     if not ghost or dist == 0.0:
                         continue  # interior faces are left free: the constraint on them would
@@ -457,14 +526,27 @@ def ghost_rows(c, position, radius, box_lo, box_n, origin, h, shape, periodic, p
                     r_face[nrow, 0] = x
                     r_face[nrow, 1] = y
                     r_face[nrow, 2] = z
-                    r_surface[nrow, 0] = x * r / dist
-                    r_surface[nrow, 1] = y * r / dist
-                    r_surface[nrow, 2] = z * r / dist
-                    depth = r - dist
-                    scale = (dist + 2.0 * depth) / dist  # image point on the same ray
-                    xi = x * scale + X0
-                    yi = y * scale + X1
-                    zi = z * scale + X2
+                    if kind == 0:
+                        r_surface[nrow, 0] = x * r / dist
+                        r_surface[nrow, 1] = y * r / dist
+                        r_surface[nrow, 2] = z * r / dist
+                        depth = r - dist
+                        scale = (dist + 2.0 * depth) / dist  # image point on the same ray
+                        xi = x * scale + X0
+                        yi = y * scale + X1
+                        zi = z * scale + X2
+                    else:
+                        sxb, syb, nxb, nyb, depth = _body_surface(cs * x + sn * y, -sn * x + cs * y, kind, semi[p],
+                                                                  planes[p], n_planes[p])
+                        # back to the world frame (rotation by +theta)
+                        sx, sy = cs * sxb - sn * syb, sn * sxb + cs * syb
+                        nx, ny = cs * nxb - sn * nyb, sn * nxb + cs * nyb
+                        r_surface[nrow, 0] = sx
+                        r_surface[nrow, 1] = sy
+                        r_surface[nrow, 2] = 0.0
+                        xi = x + 2.0 * depth * nx + X0
+                        yi = y + 2.0 * depth * ny + X1
+                        zi = z + X2
                     cols[nrow, 0] = flat
                     weights[nrow, 0] = 0.5
                     m = _image_stencil(c, xi, yi, zi, origin, h, shape, periodic, s1, s2, ndim, cols, weights, nrow, 1)

@@ -159,6 +159,9 @@ class FlowSolver:
         self.flow_rate = flow_rate
         self.driving_gradient = None
         self._contacts = contacts
+        # the padded arrays' cells that carry the solution: in 2D the one z plane (its z ghost
+        # layers are neither filled nor read by the kernels)
+        self._plane = (slice(None), slice(None), slice(G, G + 1)) if grid.ndim == 2 else (slice(None),) * 3
         self._check_inputs()
         self.u = [np.zeros(grid.component_shape(c)) for c in range(3)]
         self.pressure = np.zeros(grid.shape)
@@ -184,7 +187,7 @@ class FlowSolver:
             raise InputError("numerics.constraint", f"unknown {constraint!r}", "auto, blend, exact")
         if constraint == "auto":
             fixed_bed = (self.particles.count > 0 or bool(self.tubes)) and bool(self.particles.fixed.all())
-            constraint = "exact" if fixed_bed and self.theta > 0 and self.particles.spherical else "blend"
+            constraint = "exact" if fixed_bed and self.theta > 0 else "blend"
         if (self.tubes or self.flow_rate is not None) and constraint != "exact":
             raise InputError("numerics.constraint", "tube walls and a prescribed flow rate need the exact multiplier",
                              "'exact' (fixed particles, periodic or wall sides)")
@@ -248,13 +251,10 @@ class FlowSolver:
             raise InputError("particles.radius", f"{cells_per_d:.2f} cells per (inscribed) diameter is below the "
                              "resolution limit", ">= 4 cells per diameter")
         if not p.spherical:
-            # the ghost-point rows (exact multiplier), the contact laws and the 3D inertia are
-            # written for spheres; ellipses and convex polygons are 2D, with the report's correction
+            # the contact laws and the 3D inertia are written for spheres; ellipses and convex
+            # polygons are 2D
             if self.ndim != 2:
                 raise InputError("particles.shape", "ellipses and polygons are 2D shapes", "sphere in 3D")
-            if num.constraint == "exact":
-                raise InputError("numerics.constraint", "'exact' with non-spherical particles",
-                                 "blend (the exact multiplier's ghost rows are written for spheres)")
             if self._contacts is not None:
                 raise InputError("contacts", "DEM contacts with non-spherical particles", "spheres/disks only")
         lo = np.asarray(g.origin)
@@ -346,6 +346,11 @@ class FlowSolver:
                                          *self._shape_args())
         return out
 
+    def _surface_args(self):
+        """Shape arrays of :func:`kernels.ghost_rows`."""
+        shape_id, _, semi, planes, n_planes, rot = self._shape_args()
+        return shape_id, semi, planes, n_planes, rot
+
     def _shape_args(self):
         """Shape arrays of the volume-fraction kernels (see :func:`kernels._body_fraction`)."""
         p = self.particles
@@ -356,6 +361,10 @@ class FlowSolver:
 
     # --- time step ------------------------------------------------------------------------
     def max_velocity(self) -> float:
+        # over the whole padded array: in 2D runs with inflow or moving-wall sides its z ghost
+        # layers hold boundary ghosts up to 2 V (fill_ghosts fills every padded row), so the
+        # step there is up to half what cfl asks; kept, because the rows in docs/validation.md
+        # were computed so (the report's correction depends on the step)
         vmax = max(kernels.max_abs(self.u[c]) for c in range(self.ndim))
         p = self.particles
         if p.count:
@@ -586,7 +595,7 @@ class FlowSolver:
             r_face = np.zeros((cap, 3))
             nrow = kernels.ghost_rows(c, p.position, p.radius, self.box_lo, self.box_n, self.origin, self.grid.spacing,
                                       self.shape_arr, self.periodic, shp, self.ndim, faces, owner, cols, weights, counts,
-                                      r_surface, r_face)
+                                      r_surface, r_face, *self._surface_args())
             if p.count > 1 and nrow:
                 self._direct_rows_near_contact(owner[:nrow], r_surface[:nrow], r_face[:nrow], weights, counts)
             for axis, c1, c2, rad in self.tubes:
@@ -839,7 +848,9 @@ class FlowSolver:
         else:
             self.pressure = rho * (phi0 + self._last_phi) / dt
         for c in range(nd):
-            self.u[c] += u0[c]
+            # in 2D the z ghost layers are neither filled nor read: adding u0 there as well would
+            # double them every step (they hold the last full state), and they would overflow
+            self.u[c][self._plane] += u0[c][self._plane]
             fill_ghosts(self.grid, c, self.u[c])
         f, q = split(sol)
         force = np.zeros((p.count + 1, 3))  # the last row: the tube walls

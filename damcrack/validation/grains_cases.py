@@ -263,6 +263,35 @@ def jeffery_time_step():
     return rows
 
 
+@case("grains.jeffery_exact", quick=False)
+def jeffery_exact():
+    """The ellipse of ``grains.jeffery_ellipse`` with the exact multiplier (ghost points on the
+    ellipse, GMRES-solved with the free body's velocity and spin): the half turn at Re = 0.01
+    (creeping flow; at Re = 0.1 inertia lengthens it by about 1.6 % at d/h = 8) for d/h = 8 and
+    16, the step independence at d/h = 8 (cfl 0.5 against 0.25, Re = 0.1), and the extrapolation
+    to d/h -> infinity with first-order convergence (comparison). About 8 min."""
+    name = "grains.jeffery_exact"
+    base = {"shape": "ellipse", "turns": 0.55, "constraint": "exact"}
+    runs = {cpd: _shear(dict(base, cells_per_diameter=cpd, reynolds=0.01)) for cpd in (8, 16)}
+    t8, t16 = (runs[c]["rotation"]["half_turn_time"] for c in (8, 16))
+    ref = runs[16]["rotation"]["jeffery_half_turn_time"]
+    # d/h = 8 (2.8 cells across the semi-minor axis) is the coarse level of the refinement pair,
+    # reported, not judged; d/h = 16 is judged
+    rows = [comparison_row(name, "ellipse r = 2 half-turn time, d/h = 8 (coarse level), exact multiplier", t8, ref, "1/G",
+                           JEFFERY_SRC, f"{runs[8]['steps']} steps, Re = 0.01"),
+            _half_turn_rows(name, "d/h = 16, exact multiplier", runs[16])]
+    rows.append(comparison_row(name, "ellipse half-turn time extrapolated to d/h -> infinity (first order)", 2 * t16 - t8,
+                               ref, "1/G", JEFFERY_SRC, f"from {t8:.4f} (d/h = 8) and {t16:.4f} (d/h = 16)"))
+    a = _shear(dict(base, cells_per_diameter=8))
+    b = _shear(dict(base, cells_per_diameter=8, cfl=0.25))
+    ta, tb = a["rotation"]["half_turn_time"], b["rotation"]["half_turn_time"]
+    change = abs(ta / tb - 1.0)
+    rows.append(Row(name, "half-turn time change from cfl 0.5 to 0.25, d/h = 8, Re = 0.1 (exact multiplier)", change,
+                    0.0, "-", "below 0.005", bool(change < 0.005), "the exact constraint does not depend on the step",
+                    f"{ta:.4f} and {tb:.4f}; the report's correction moves by 2.7 % between the same steps at d/h = 16"))
+    return rows
+
+
 @case("grains.symmetric_rotation")
 def symmetric_rotation():
     """A free square and a free equilateral triangle (neutrally buoyant, 2D) in plane Couette
