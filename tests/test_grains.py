@@ -260,20 +260,25 @@ def test_cli_runs_a_canned_case_and_writes_readable_outputs(tmp_path):
     assert main(["grains", "run", "cubic-array", "--set", "solid_fraction=2", "--out", str(out), "--quiet"]) == 2
 
 
-def test_custom_scenario_file(tmp_path):
-    from damcrack.cli import main
-
-    toml = tmp_path / "box.toml"
-    toml.write_text("""
+def _channel_toml(nx: int, ny: int) -> str:
+    """[grid] and [fluid] of a body-force-driven 2D channel, 0.1 mm cells, walls at y = 0 and ny h."""
+    return f"""
 [grid]
-cells = [24, 24]
+cells = [{nx}, {ny}]
 spacing_m = 1e-4
-boundaries = { x = ["periodic", "periodic"], y = ["wall", "wall"] }
+boundaries = {{ x = ["periodic", "periodic"], y = ["wall", "wall"] }}
 
 [fluid]
 viscosity_pa_s = 1e-3
 body_force_pa_per_m = [10.0, 0.0, 0.0]
+"""
 
+
+def test_custom_scenario_file(tmp_path):
+    from damcrack.cli import main
+
+    toml = tmp_path / "box.toml"
+    toml.write_text(_channel_toml(24, 24) + """
 [[particles]]
 center_m = [1.2e-3, 1.2e-3]
 radius_m = 4e-4
@@ -375,16 +380,7 @@ def test_custom_scenario_with_an_ellipse_and_a_polygon(tmp_path):
     from damcrack.cli import main
 
     toml = tmp_path / "shapes.toml"
-    toml.write_text("""
-[grid]
-cells = [48, 32]
-spacing_m = 1e-4
-boundaries = { x = ["periodic", "periodic"], y = ["wall", "wall"] }
-
-[fluid]
-viscosity_pa_s = 1e-3
-body_force_pa_per_m = [10.0, 0.0, 0.0]
-
+    toml.write_text(_channel_toml(48, 32) + """
 [[particles]]
 shape = "ellipse"
 center_m = [1.2e-3, 1.6e-3]
