@@ -14,7 +14,6 @@ import numpy as np
 SPHERE = 0  # a disk when the grid is 2D
 ELLIPSE = 1  # 2D: semi-axes (a, b) along the body axes
 POLYGON = 2  # 2D: convex polygon, half-planes n . x <= d in the body frame (centroid at the origin)
-SHAPE_NAMES = {"sphere": SPHERE, "ellipse": ELLIPSE, "polygon": POLYGON}
 
 
 @dataclass

@@ -159,8 +159,9 @@ class FlowSolver:
         self.flow_rate = flow_rate
         self.driving_gradient = None
         self._contacts = contacts
-        # the padded arrays' cells that carry the solution: in 2D the one z plane (its z ghost
-        # layers are neither filled nor read by the kernels)
+        # the padded arrays' cells that carry the solution: in 2D the one z plane (the z ghost
+        # layers are not part of it: only their own x and y ghost rows are filled, and only the
+        # maximum-velocity check reads them)
         self._plane = (slice(None), slice(None), slice(G, G + 1)) if grid.ndim == 2 else (slice(None),) * 3
         self._check_inputs()
         self.u = [np.zeros(grid.component_shape(c)) for c in range(3)]
