@@ -130,7 +130,7 @@ class Particles:
 
     def angle(self) -> np.ndarray:
         """2D orientation: angle [rad] of the body x axis from the world x axis (rotation about z)."""
-        return 2.0 * np.arctan2(self.orientation[:, 3], self.orientation[:, 0])
+        return z_angle(self.orientation)
 
     @property
     def count(self) -> int:
@@ -167,6 +167,11 @@ class Particles:
     def state_arrays(self) -> dict:
         return {k: getattr(self, k) for k in ("position", "radius", "density", "fixed", "velocity", "omega",
                                                "orientation", "shape_id", "force_hydro", "torque_hydro")}
+
+
+def z_angle(orientation: np.ndarray) -> np.ndarray:
+    """Rotation angle [rad] about z of unit quaternions (..., 4) = (w, x, y, z) that rotate about z."""
+    return 2.0 * np.arctan2(orientation[..., 3], orientation[..., 0])
 
 
 def _z_quaternions(angle, n: int) -> np.ndarray:

@@ -14,6 +14,7 @@ from . import diagnostics
 from .cases import GrainCase
 from .grid import GHOSTS as G
 from .grid import fill_ghosts
+from .particles import z_angle
 from .solver import FlowSolver
 
 
@@ -142,11 +143,9 @@ def summarise(case: GrainCase, s: FlowSolver, stop: str, wall: float, steady_cha
         out.update(fixed_body_coefficients(case, s))
     if case.name == "shear-rotation" and len(s.history.orientation) > 2:
         info = case.info
-        q = np.array(s.history.orientation)[:, 0, :]
-        angle = 2.0 * np.arctan2(q[:, 3], q[:, 0])
-        symmetry = {"ellipse": 2, "square": 4, "triangle": 3, "disk": 8}[info["shape"]]
+        angle = z_angle(np.array(s.history.orientation)[:, 0, :])
         out["rotation"] = diagnostics.rotation_in_shear(np.array(s.history.time), angle, info["shear_rate"],
-                                                        info["aspect_ratio"], symmetry)
+                                                        info["aspect_ratio"], info["symmetry"])
         out["particle_reynolds_shear"] = info["reynolds"]
     if case.name == "dkt" and s.history.position:
         out.update(diagnostics.dkt_events(np.array(s.history.time), np.array(s.history.position),
