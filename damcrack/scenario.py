@@ -579,6 +579,13 @@ class GrainsGrid(_Strict):
             axis, side = key.split("_")
             if self.boundaries.get(axis, ("periodic", "periodic"))[0 if side == "low" else 1] != "inflow":
                 raise ValueError(f"inflow_profile.{key}: that side is not an inflow boundary")
+        for key, vec in self.inflow_velocity_m_per_s.items():
+            axis, side = key.split("_")
+            kind = self.boundaries.get(axis, ("periodic", "periodic"))[0 if side == "low" else 1]
+            if kind != "inflow" and any(v != 0.0 for v in vec):
+                # a wall side is at rest: a moving wall is an inflow side with zero normal velocity
+                raise ValueError(f"inflow_velocity_m_per_s.{key}: that side is a {kind} boundary, whose velocity is "
+                                 "zero; give a moving wall as an 'inflow' side with zero normal component")
         for n in self.cells:
             if n < 1 or n > 4096:
                 raise ValueError(f"cells: {n} outside 1 to 4096")

@@ -192,6 +192,10 @@ def test_parabolic_inflow_profile_is_the_discrete_poiseuille_profile():
     with pytest.raises(ValueError, match="not an inflow side"):
         Grid((6, n, 1), h, boundaries=((INFLOW, OUTFLOW), (WALL, WALL), (PERIODIC, PERIODIC)),
              inflow_profile={(1, 0): "parabolic"})
+    moving = np.zeros((3, 2, 3))
+    moving[1, 0, 0] = U  # a velocity on a wall side would be ignored: it is refused
+    with pytest.raises(ValueError, match="wall side, which is at rest"):
+        Grid((6, n, 1), h, boundaries=((INFLOW, OUTFLOW), (WALL, WALL), (PERIODIC, PERIODIC)), inflow_velocity=moving)
 
 
 def _channel_steady_state(viscous, dt, pressure_correction="auto", steps=1000):
@@ -291,6 +295,10 @@ max_steps = 20
     bad = tmp_path / "bad.toml"
     bad.write_text('case = "cubic-array"\n[grid]\ncells = [8, 8]\nspacing_m = 0.1\n')
     assert main(["grains", "run", str(bad), "--out", str(tmp_path / "o2"), "--quiet"]) == 2
+    still = tmp_path / "still.toml"  # a velocity on a wall side: an error naming the field, not ignored
+    still.write_text(_channel_toml(24, 24).replace('y = ["wall", "wall"] }',
+                                                   'y = ["wall", "wall"] }\ninflow_velocity_m_per_s = { y_low = [0.1, 0, 0] }'))
+    assert main(["grains", "run", str(still), "--out", str(tmp_path / "o3"), "--quiet"]) == 2
 
 
 def test_dense_random_bed_reaches_steady_state():

@@ -64,6 +64,14 @@ class Grid:
                 raise ValueError(f"inflow profile {kind!r}: allowed 'uniform' or 'parabolic'")
             if self.boundaries[a][sd] != INFLOW:
                 raise ValueError(f"inflow profile on axis {a} side {sd}, which is not an inflow side")
+        for a in range(3):
+            for sd in range(2):
+                if self.boundaries[a][sd] != INFLOW and np.any(self.inflow_velocity[a, sd] != 0.0):
+                    # fill_line zeroes the boundary value of every side but an inflow side: a moving
+                    # wall is an inflow side with zero normal velocity
+                    raise ValueError(f"axis {a} side {sd}: a velocity is given for a "
+                                     f"{_KIND_NAME[self.boundaries[a][sd]]} side, which is at rest; "
+                                     "make a moving wall an inflow side")
         self._boundary_values = {}
 
     @property
