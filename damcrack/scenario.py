@@ -658,7 +658,7 @@ class GrainsScenario(_Strict):
     """A grain-scale run: a canned case with parameters, or a custom grid + particles."""
 
     case: Literal["settling", "packed-bed", "cubic-array", "dkt", "cylinder-channel", "settling-frame",
-                  "shear-rotation", "custom"] = "custom"
+                  "shear-rotation", "sphere-stream", "custom"] = "custom"
     parameters: dict[str, float | int | str] = {}
     grid: Optional[GrainsGrid] = None
     fluid: GrainsFluid = GrainsFluid()

@@ -237,6 +237,28 @@ def test_schafer_turek_cylinder_drag_at_20_cells_per_diameter():
     assert abs(sm["lift_coefficient"]) < 0.02
 
 
+def test_fixed_sphere_in_a_stream_is_steady_symmetric_and_confined():
+    """``sphere-stream`` at Re = 10 with the exact multiplier, d/h = 4 in a 4 d box: the drag is
+    steady (two windows of 2 d/U agree to 0.1 %), has no lift, and exceeds the unbounded value of
+    Clift, Grace & Weber (4.258) by the box's confinement, by less than 30 % (measured 5.153,
+    +21 %; the validation case corrects the 6 d box at d/h = 8 for it)."""
+    _, sm = run_case(build_case("sphere-stream", {"reynolds": 10, "cells_per_diameter": 4, "width": 4, "length": 8,
+                                                  "end_time_s": 0.8, "window_s": 0.2}))
+    cd, ref = sm["drag_coefficient"], sm["clift_grace_weber_drag_coefficient"]
+    assert ref == pytest.approx(4.2584, rel=1e-4)
+    assert sm["drag_coefficient_previous_window"] == pytest.approx(cd, rel=1e-3)
+    assert abs(sm["lift_coefficient"]) < 1e-3 * cd
+    assert 1.0 < cd / ref < 1.3
+
+
+def test_domain_extrapolation_recovers_a_power_law():
+    from damcrack.grains.diagnostics import domain_extrapolation
+
+    fit = domain_extrapolation([6, 9, 12], [4 + 3 * w**-2.4 for w in (6, 9, 12)])
+    assert fit["order"] == pytest.approx(2.4, rel=1e-9) and fit["limit"] == pytest.approx(4.0, rel=1e-12)
+    assert np.isnan(domain_extrapolation([6, 9, 12], [1.0, 2.0, 3.0])["order"])  # not converging: no fit
+
+
 def test_settling_frame_drag_balances_at_a_lower_reynolds_number():
     """The disk held in its own frame: the drag grows with Re (at 17.3 it exceeds the buoyant
     weight; at 8 it is below it)."""

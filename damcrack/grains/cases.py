@@ -23,6 +23,12 @@ builder that turns a scenario into a solver.
   flow: Jeffery's (1922) orbit for the ellipse, dtheta/dt = -G (r^2 sin^2 theta + cos^2 theta) /
   (r^2 + 1), period 2 pi (r + 1/r) / G; a shape with three-fold or higher symmetry turns at the
   fluid's rate -G/2 at every orientation (Bretherton 1962).
+- ``sphere-stream``: a fixed sphere (3D) in a uniform stream at a given Reynolds number, the
+  drag coefficient against Clift, Grace & Weber (1978): a box ``width`` diameters square and
+  ``length`` long, the sphere ``upstream`` diameters behind the inflow side, the four side walls
+  moving with the stream (inflow sides with zero normal velocity: the box moves with the fluid),
+  outflow at the far end, the fluid started at the stream velocity; Crank-Nicolson viscosity, the
+  exact multiplier by default.
 - ``dkt``: drafting, kissing and tumbling of two disks (Glowinski, Pan, Hesla, Joseph &
   Periaux 2001): d = 0.2 cm in a 2 x 8 cm closed channel, rho_s = 1.01, rho_f = 1 g/cm^3,
   nu = 0.01 cm^2/s, released at rest at (1.0, 6.8) and (0.999, 7.2) cm, with DEM contacts.
@@ -42,7 +48,8 @@ from .grid import BOUNDARY_NAMES, INFLOW, OUTFLOW, PERIODIC, WALL, Grid
 from .particles import Particles
 from .solver import FluidProperties, Numerics
 
-CASE_NAMES = ("settling", "packed-bed", "cubic-array", "dkt", "cylinder-channel", "settling-frame", "shear-rotation")
+CASE_NAMES = ("settling", "packed-bed", "cubic-array", "dkt", "cylinder-channel", "settling-frame", "shear-rotation",
+              "sphere-stream")
 SHEAR_SHAPES = ("ellipse", "square", "triangle", "disk")
 
 
@@ -303,6 +310,37 @@ def settling_frame_case(params: dict | None = None) -> GrainCase:
                      initial_velocity=(0.0, -speed, 0.0))
 
 
+def sphere_stream_case(params: dict | None = None) -> GrainCase:
+    """A fixed sphere in a uniform stream (3D); see the module docstring. d = 1 mm, U = 1 cm/s
+    (d/U = 0.1 s), nu = U d / Re; times in seconds."""
+    params = dict(params or {})
+    _check_params(params, {"reynolds", "cells_per_diameter", "width", "length", "upstream", "end_time_s",
+                           "window_s", "cfl", "constraint"}, "sphere-stream")
+    reynolds = _param(params, "reynolds", 10.0, 0.1, 500.0)
+    cpd = _param(params, "cells_per_diameter", 8, 4, 64, integer=True)
+    width = _param(params, "width", 6.0, 2.0, 40.0)
+    length = _param(params, "length", 12.0, 3.0, 80.0)
+    upstream = _param(params, "upstream", length / 3.0, 1.0, length - 1.0)
+    constraint = params.get("constraint", "exact")
+    if constraint not in ("blend", "exact"):
+        raise InputError("parameters.constraint", f"{constraint!r}", "blend, exact")
+    end, window, cfl = _averaging_params(params, 1.0, 0.2)
+    d, speed, rho = 1e-3, 0.01, 1000.0
+    h = d / cpd
+    nt, nx = max(int(round(width * cpd)), 4), max(int(round(length * cpd)), 4)
+    inflow = np.zeros((3, 2, 3))
+    inflow[0, 0, 0] = speed
+    inflow[1, :, 0] = inflow[2, :, 0] = speed  # side walls moving with the stream
+    grid = Grid((nx, nt, nt), h, boundaries=((INFLOW, OUTFLOW), (INFLOW, INFLOW), (INFLOW, INFLOW)),
+                inflow_velocity=inflow)
+    particles = Particles([[upstream * d, nt * h / 2, nt * h / 2]], d / 2, rho, True)
+    return GrainCase("sphere-stream", grid, FluidProperties(rho, rho * speed * d / reynolds), particles,
+                     Numerics(cfl=cfl, constraint=constraint), RunControl(end_time=end, output_interval=0.0),
+                     info={"diameter": d, "reference_velocity": speed, "window": window, "drag_axis": 0,
+                           "lift_axis": 1, "drag_sign": 1.0, "reynolds": reynolds},
+                     initial_velocity=(speed, 0.0, 0.0))
+
+
 def shear_rotation_case(params: dict | None = None) -> GrainCase:
     """A free, neutrally buoyant 2D body at the centre of plane Couette flow; see the module
     docstring. Sizes are in its equal-area diameter d (the ellipse: semi-axes d sqrt(r) / 2 and
@@ -366,7 +404,7 @@ def shear_rotation_case(params: dict | None = None) -> GrainCase:
 
 BUILDERS = {"settling": settling_case, "packed-bed": packed_bed_case, "cubic-array": cubic_array_case,
             "dkt": dkt_case, "cylinder-channel": cylinder_channel_case, "settling-frame": settling_frame_case,
-            "shear-rotation": shear_rotation_case}
+            "shear-rotation": shear_rotation_case, "sphere-stream": sphere_stream_case}
 
 
 def build_case(name: str, params: dict | None = None) -> GrainCase:

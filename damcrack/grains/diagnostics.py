@@ -193,3 +193,35 @@ def rotation_in_shear(time, angle, shear_rate: float, aspect_ratio: float, symme
         out["jeffery_bin_rates_over_half_rate"] = (jr / (0.5 * shear_rate)).tolist()
         out["jeffery_bin_error"] = float(np.max(np.abs(r / jr[ok] - 1.0)))
     return out
+
+
+def domain_extrapolation(widths, values) -> dict:
+    """Fit C(W) = C_inf + a W^-p through three (box width, value) pairs, W increasing: the
+    confinement of a body in a box of width W (every box length scaled with W). p from the ratio
+    of successive differences, (W1^-p - W2^-p) / (W2^-p - W3^-p) = (C1 - C2) / (C2 - C3), by
+    bisection on p in (0.05, 8) (the ratio grows monotonically with p); then a and C_inf.
+    Returns {"order": p, "limit": C_inf, "factor_at_first": C_inf / C1}; ``order`` is NaN and the
+    limit the last value if the differences do not shrink monotonically."""
+    w = np.asarray(widths, float)
+    c = np.asarray(values, float)
+    d1, d2 = c[0] - c[1], c[1] - c[2]
+    if w.shape != (3,) or not (w[0] < w[1] < w[2]) or d2 == 0.0 or d1 / d2 <= 1.0:
+        return {"order": float("nan"), "limit": float(c[-1]), "factor_at_first": float(c[-1] / c[0])}
+    target = d1 / d2
+
+    def ratio(p):
+        return (w[0] ** -p - w[1] ** -p) / (w[1] ** -p - w[2] ** -p)
+
+    lo, hi = 0.05, 8.0
+    if not (ratio(lo) <= target <= ratio(hi)):
+        return {"order": float("nan"), "limit": float(c[-1]), "factor_at_first": float(c[-1] / c[0])}
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if ratio(mid) < target:
+            lo = mid
+        else:
+            hi = mid
+    p = 0.5 * (lo + hi)
+    a = d2 / (w[1] ** -p - w[2] ** -p)
+    limit = c[2] - a * w[2] ** -p
+    return {"order": float(p), "limit": float(limit), "factor_at_first": float(limit / c[0])}

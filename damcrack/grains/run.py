@@ -139,8 +139,12 @@ def summarise(case: GrainCase, s: FlowSolver, stop: str, wall: float, steady_cha
         out["max_particle_reynolds"] = diagnostics.particle_reynolds(s.fluid.density, float(speeds.max()), d, mu)
         out["final_particle_reynolds"] = diagnostics.particle_reynolds(s.fluid.density, float(p.velocity[0, 1]), d, mu)
         out["final_position_m"] = p.position[0].tolist()
-    if case.name in ("cylinder-channel", "settling-frame") and s.history.force_hydro:
+    if case.name in ("cylinder-channel", "settling-frame", "sphere-stream") and s.history.force_hydro:
         out.update(fixed_body_coefficients(case, s))
+    if case.name == "sphere-stream" and "drag_coefficient" in out:
+        re = case.info["reynolds"]
+        out["particle_reynolds"] = re
+        out["clift_grace_weber_drag_coefficient"] = diagnostics.clift_cd(re)
     if case.name == "shear-rotation" and len(s.history.orientation) > 2:
         info = case.info
         angle = z_angle(np.array(s.history.orientation)[:, 0, :])
@@ -159,25 +163,41 @@ def summarise(case: GrainCase, s: FlowSolver, stop: str, wall: float, steady_cha
 
 def fixed_body_coefficients(case: GrainCase, s: FlowSolver) -> dict:
     """Drag and lift coefficients of the one fixed body of the 2D cases ``cylinder-channel`` and
-    ``settling-frame``, C = 2 F / (rho U^2 D) per unit depth, averaged over the records of the last
-    ``window`` seconds, with the standard deviation of the records. With the report's correction
+    ``settling-frame``, C = 2 F / (rho U^2 D) per unit depth, and of the 3D ``sphere-stream``,
+    C = F / (rho U^2 pi D^2 / 8), averaged over the records of the last ``window`` seconds, with
+    the standard deviation of the records. With the report's correction
     (Eq. 48) the force is the momentum the correction takes out of the fluid in one step, which
     scatters from step to step about its mean: in the Schäfer-Turek case by 0.7 % of the mean
     (D/h = 20) with Crank-Nicolson viscosity, and by 20 % with forward Euler."""
     info = case.info
     t = np.array(s.history.time)
-    f = np.array(s.history.force_hydro)[:, 0, :] / s.grid.spacing  # per unit depth
+    f = np.array(s.history.force_hydro)[:, 0, :]
+    step = np.array(s.history.dt)
     sel = t > t[-1] - info["window"] - 1e-12
     if not sel.any():
         sel = t == t[-1]
-    scale = 0.5 * s.fluid.density * info["reference_velocity"] ** 2 * info["diameter"]
+    window = sel.copy()
+    # records of steps cut short (the last step lands on the end time) are left out: with the
+    # report's correction the force is the momentum taken out in one step over its length, which
+    # depends on the length (a step of 0.26 of the others gave 2.6 times the force, biasing a
+    # 36-record mean by +4 %)
+    short = sel & (step < 0.9 * np.median(step[sel]))
+    if short.any() and (sel & ~short).any():
+        sel &= ~short
+    scale = 0.5 * s.fluid.density * info["reference_velocity"] ** 2
+    if s.grid.ndim == 2:
+        f = f / s.grid.spacing  # per unit depth
+        scale *= info["diameter"]
+    else:
+        scale *= math.pi * info["diameter"] ** 2 / 4.0
     drag = info["drag_sign"] * f[sel, info["drag_axis"]]
     lift = f[sel, info["lift_axis"]]
     out = {"drag_coefficient": float(drag.mean() / scale), "drag_coefficient_std": float(drag.std() / scale),
            "lift_coefficient": float(lift.mean() / scale), "averaging_window_s": float(t[sel][-1] - t[sel][0]),
-           "averaged_records": int(sel.sum()), "drag_per_m_N": float(drag.mean())}
+           "averaged_records": int(sel.sum()), "short_steps_left_out": int(short.sum()),
+           "drag_per_m_N": float(drag.mean())}
     # the same mean over the window before, to show that the run is steady
-    prev = (t > t[-1] - 2 * info["window"] - 1e-12) & ~sel
+    prev = (t > t[-1] - 2 * info["window"] - 1e-12) & ~window & ~short
     if prev.any():
         out["drag_coefficient_previous_window"] = float(info["drag_sign"] * f[prev, info["drag_axis"]].mean() / scale)
     if "buoyant_weight_per_m" in info:

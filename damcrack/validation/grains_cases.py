@@ -453,19 +453,77 @@ def settling_in_tube_run(diameter_ratio: float = 0.2, cells_per_diameter: int = 
             "cells": s.grid.shape, "solver": s}
 
 
-@case("grains.clift_drag", quick=False)
+# Reynolds number -> run time in d/U: the wake of the fixed sphere is steady to 0.1 % per 2 d/U by then
+SPHERE_STREAM_TIMES = {1.0: 6.0, 10.0: 10.0, 50.0: 14.0, 100.0: 16.0}
+SPHERE_STREAM_WIDTHS = (6.0, 9.0, 12.0)
+CLIFT_SOURCE = "Clift, Grace & Weber (1978) standard drag curve (Table 5.2)"
+
+
+def sphere_stream_run(reynolds: float, width: float = 6.0, constraint: str = "exact", cells_per_diameter: int = 8):
+    """The ``sphere-stream`` case (a fixed sphere in a box ``width`` d square and 2 ``width`` long,
+    the sphere 2/3 ``width`` behind the inflow, side walls moving with the stream): its summary.
+    d/U = 0.1 s."""
+    t = SPHERE_STREAM_TIMES.get(float(reynolds), 16.0)
+    _, sm = run_case(build_case("sphere-stream", {"reynolds": reynolds, "cells_per_diameter": cells_per_diameter,
+                                                  "width": width, "length": 2.0 * width, "end_time_s": 0.1 * t,
+                                                  "window_s": 0.2, "constraint": constraint}))
+    return sm
+
+
+def clift_fixed_sphere_rows(reynolds: float) -> list[Row]:
+    """Drag coefficient of a fixed sphere at ``reynolds`` with the exact multiplier (d/h = 8, box 6 d),
+    corrected to an unbounded stream by the confinement factor C(inf)/C(6 d) that the report's
+    correction gives over boxes of 6, 9 and 12 d (``diagnostics.domain_extrapolation``: every box
+    length scales with the width). The correction is the cheaper constraint's (15 times cheaper
+    per step here); the confinement is a far-field effect of the body's blockage, which both
+    constraints share, while their near-field errors differ (the report's correction is 10-45 %
+    off at these Re). Re = 1 is reported only: its confinement decays over the Oseen length
+    nu/U = d and was not converged in boxes up to 12 d."""
+    name = "grains.clift_drag"
+    ref = dg.clift_cd(reynolds)
+    exact = sphere_stream_run(reynolds)
+    raw = exact["drag_coefficient"]
+    steady = (f"window mean {raw:.4f}, the window before {exact['drag_coefficient_previous_window']:.4f}; "
+              f"{exact['grid'].split(' cells')[0]} cells, {exact['steps']} steps")
+    if reynolds < 5.0:
+        return [comparison_row(name, f"fixed sphere, Re = {reynolds:g}: C_D, exact multiplier, d/h = 8, box 6 d "
+                               "(not corrected for the box)", raw, ref, "-", CLIFT_SOURCE,
+                               "mostly the box: at Re = 1 the disturbance decays over the Oseen length nu/U = d, "
+                               f"and the box is not corrected (docs/grains.md); {steady}")]
+    blend = [sphere_stream_run(reynolds, w, "blend")["drag_coefficient"] for w in SPHERE_STREAM_WIDTHS]
+    fit = dg.domain_extrapolation(SPHERE_STREAM_WIDTHS, blend)
+    corrected = raw * fit["factor_at_first"]
+    return [
+        relative_row(name, f"fixed sphere, Re = {reynolds:g}: C_D, exact multiplier, d/h = 8, corrected to an "
+                     "unbounded stream", corrected, ref, "-", 0.03, CLIFT_SOURCE,
+                     f"error {corrected / ref - 1:+.2%}; in the 6 d box {raw:.4f} ({raw / ref - 1:+.2%}), times the "
+                     f"confinement factor {fit['factor_at_first']:.4f}; {steady}"),
+        comparison_row(name, f"fixed sphere, Re = {reynolds:g}: confinement C(W) = C_inf + a W^-p, order p from the "
+                       "report's correction in boxes of 6, 9, 12 d", fit["order"], 2.0, "-",
+                       "fit of three box widths (1/W would be creeping flow's leading order)",
+                       "C_D " + ", ".join(f"{v:.4f}" for v in blend) + f"; C_inf {fit['limit']:.4f}"),
+    ]
+
+
+@case("grains.clift_drag", quick=False,
+      known_miss="the fixed sphere at Re = 50 and 100 is 4.9 % and 5.9 % under Clift-Grace-Weber at 8 cells per "
+                 "diameter (the boundary layer, about d / sqrt(Re), is one cell thick); Re = 10 is within 1.4 %")
 def clift_drag():
-    """The settling part of the issue's row: Stokes terminal velocity (Eq. 59) with the tube's
-    wall effect taken out by Haberman & Sayre's factor. The fixed-sphere drag at Re = 1-100
-    against Clift, Grace & Weber is not done (see docs/grains.md)."""
+    """The issue's row: Stokes terminal velocity (Eq. 59) of a settling sphere with the tube's
+    wall effect taken out by Haberman & Sayre's factor, and the drag of a fixed sphere at
+    Re = 1, 10, 50, 100 against Clift, Grace & Weber (:func:`clift_fixed_sphere_rows`). About
+    20 min, most of it the exact multiplier at Re = 50 and 100."""
     name = "grains.clift_drag"
     r = settling_in_tube_run(0.2)
     shape = "x".join(str(v) for v in r["cells"])
-    return [relative_row(name, f"settling sphere in a tube, d/D = 0.2: U_t K / U_Stokes (Re_t = {r['reynolds_terminal']:.3g})",
+    rows = [relative_row(name, f"settling sphere in a tube, d/D = 0.2: U_t K / U_Stokes (Re_t = {r['reynolds_terminal']:.3g})",
                          r["ratio"], 1.0, "-", 0.03, "Stokes (Eq. 59) with Haberman & Sayre's (1958) wall factor "
                          f"K = {r['wall_factor']:.4f}",
                          f"mean of steps {r['steps'] // 2 + 1}-{r['steps']}, spread {r['spread']:.2%} as the sphere "
                          f"crosses the grid; {shape} cells")]
+    for re in SPHERE_STREAM_TIMES:
+        rows += clift_fixed_sphere_rows(re)
+    return rows
 
 
 def _hagen_poiseuille(radius_cells: int):
