@@ -36,7 +36,8 @@ def projection():
     rng = np.random.default_rng(3)
     for label, bcs in setups.items():
         inflow = np.zeros((3, 2, 3))
-        inflow[0, 0, 0] = 1.0
+        if bcs[0][0] == INFLOW:
+            inflow[0, 0, 0] = 1.0
         g = Grid((16, 12, 10), 0.1, boundaries=bcs, inflow_velocity=inflow)
         s = FlowSolver(g, FluidProperties(1.0, 0.01), numerics=Numerics(viscous="explicit"))
         for c in range(3):
