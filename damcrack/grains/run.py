@@ -180,7 +180,7 @@ def fixed_body_coefficients(case: GrainCase, s: FlowSolver) -> dict:
     # records of steps cut short (the last step lands on the end time) are left out: with the
     # report's correction the force is the momentum taken out in one step over its length, which
     # depends on the length (a step of 0.26 of the others gave 2.6 times the force, biasing a
-    # 36-record mean by +4 %)
+    # 36-record mean by +4.5 %)
     short = sel & (step < 0.9 * np.median(step[sel]))
     if short.any() and (sel & ~short).any():
         sel &= ~short

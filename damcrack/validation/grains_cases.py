@@ -477,8 +477,8 @@ def clift_fixed_sphere_rows(reynolds: float) -> list[Row]:
     correction gives over boxes of 6, 9 and 12 d (``diagnostics.domain_extrapolation``: every box
     length scales with the width). The correction is the cheaper constraint's (15 times cheaper
     per step here); the confinement is a far-field effect of the body's blockage, which both
-    constraints share, while their near-field errors differ (the report's correction is 10-45 %
-    off at these Re). Re = 1 is reported only: its confinement decays over the Oseen length
+    constraints share, while their near-field errors differ (the report's correction is 9-26 %
+    off at Re = 10-100). Re = 1 is reported only: its confinement decays over the Oseen length
     nu/U = d and was not converged in boxes up to 12 d."""
     name = "grains.clift_drag"
     ref = dg.clift_cd(reynolds)
@@ -500,8 +500,8 @@ def clift_fixed_sphere_rows(reynolds: float) -> list[Row]:
                      f"error {corrected / ref - 1:+.2%}; in the 6 d box {raw:.4f} ({raw / ref - 1:+.2%}), times the "
                      f"confinement factor {fit['factor_at_first']:.4f}; {steady}"),
         comparison_row(name, f"fixed sphere, Re = {reynolds:g}: confinement C(W) = C_inf + a W^-p, order p from the "
-                       "report's correction in boxes of 6, 9, 12 d", fit["order"], 2.0, "-",
-                       "fit of three box widths (1/W would be creeping flow's leading order)",
+                       "report's correction in boxes of 6, 9, 12 d", fit["order"], 1.0, "-",
+                       "creeping flow's leading order 1/W (a wall factor linear in d/D)",
                        "C_D " + ", ".join(f"{v:.4f}" for v in blend) + f"; C_inf {fit['limit']:.4f}"),
     ]
 
@@ -513,7 +513,7 @@ def clift_drag():
     """The issue's row: Stokes terminal velocity (Eq. 59) of a settling sphere with the tube's
     wall effect taken out by Haberman & Sayre's factor, and the drag of a fixed sphere at
     Re = 1, 10, 50, 100 against Clift, Grace & Weber (:func:`clift_fixed_sphere_rows`). About
-    20 min, most of it the exact multiplier at Re = 50 and 100."""
+    25 min, most of it the exact multiplier at Re = 50 and 100."""
     name = "grains.clift_drag"
     r = settling_in_tube_run(0.2)
     shape = "x".join(str(v) for v in r["cells"])
