@@ -90,6 +90,14 @@ def _param(params: dict, name: str, default, lo, hi, integer=False):
     return v
 
 
+def _constraint_param(params: dict, default: str) -> str:
+    """The ``constraint`` parameter of the canned cases that offer both: "blend" or "exact"."""
+    constraint = params.get("constraint", default)
+    if constraint not in ("blend", "exact"):
+        raise InputError("parameters.constraint", f"{constraint!r}", "blend, exact")
+    return constraint
+
+
 def _check_params(params: dict, allowed: set[str], case: str):
     extra = set(params) - allowed
     if extra:
@@ -107,9 +115,7 @@ def settling_case(params: dict | None = None) -> GrainCase:
     nu = _param(params, "kinematic_viscosity_m2_per_s", 1e-5, 1e-8, 1e-1)
     end = _param(params, "end_time_s", 0.4, 1e-6, 100.0)
     cfl = _param(params, "cfl", 0.5, 0.01, 0.85)
-    constraint = params.get("constraint", "blend")
-    if constraint not in ("blend", "exact"):
-        raise InputError("parameters.constraint", f"{constraint!r}", "blend, exact")
+    constraint = _constraint_param(params, "blend")
     d = 0.0025
     h = d / cpd
     nx, ny = int(round(0.02 / h)), int(round(0.06 / h))
@@ -261,9 +267,7 @@ def cylinder_channel_case(params: dict | None = None) -> GrainCase:
     params = dict(params or {})
     _check_params(params, {"cells_per_diameter", "end_time_s", "window_s", "cfl", "constraint"}, "cylinder-channel")
     cpd = _param(params, "cells_per_diameter", 20, 4, 128, integer=True)
-    constraint = params.get("constraint", "blend")
-    if constraint not in ("blend", "exact"):
-        raise InputError("parameters.constraint", f"{constraint!r}", "blend, exact")
+    constraint = _constraint_param(params, "blend")
     end, window, cfl = _averaging_params(params, 4.0, 1.0)
     d, height, length, u_max = 0.1, 0.41, 2.2, 0.3
     ny = int(round(height / (d / cpd)))
@@ -321,9 +325,7 @@ def sphere_stream_case(params: dict | None = None) -> GrainCase:
     width = _param(params, "width", 6.0, 2.0, 40.0)
     length = _param(params, "length", 12.0, 3.0, 80.0)
     upstream = _param(params, "upstream", length / 3.0, 1.0, length - 1.0)
-    constraint = params.get("constraint", "exact")
-    if constraint not in ("blend", "exact"):
-        raise InputError("parameters.constraint", f"{constraint!r}", "blend, exact")
+    constraint = _constraint_param(params, "exact")
     end, window, cfl = _averaging_params(params, 1.0, 0.2)
     d, speed, rho = 1e-3, 0.01, 1000.0
     h = d / cpd
@@ -353,9 +355,7 @@ def shear_rotation_case(params: dict | None = None) -> GrainCase:
     shape = params.get("shape", "ellipse")
     if shape not in SHEAR_SHAPES:
         raise InputError("parameters.shape", f"{shape!r}", ", ".join(SHEAR_SHAPES))
-    constraint = params.get("constraint", "blend")
-    if constraint not in ("blend", "exact"):
-        raise InputError("parameters.constraint", f"{constraint!r}", "blend, exact")
+    constraint = _constraint_param(params, "blend")
     ratio = _param(params, "aspect_ratio", 2.0, 1.0, 10.0)
     cpd = _param(params, "cells_per_diameter", 16, 6, 128, integer=True)
     reynolds = _param(params, "reynolds", 0.1, 1e-4, 50.0)
