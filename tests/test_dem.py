@@ -90,6 +90,12 @@ def test_sliding_above_coulomb_limit():
     (ct.Wall("cylinder", point=(0, 0, 0), axis=(0, 0, 1), radius=2.0, inside=False), (0, 3.0, 1.0), (1.0, (0, 1, 0))),
     (ct.Wall("cone", point=(0, 0, 0), axis=(0, 0, 1), half_angle=math.pi / 4, z_max=10), (0.0, 1.0, 3.0),
      (2.0 / math.sqrt(2), (0, -1 / math.sqrt(2), 1 / math.sqrt(2)))),
+    # a truncated cone (rim of radius 1 at z = 1): near the rim, from inside, the distance is to the
+    # rim where the foot of the normal on the whole cone lies below z_min
+    (ct.Wall("cone", point=(0, 0, 0), axis=(0, 0, 1), half_angle=math.pi / 4, z_min=1.0), (0.8, 0.0, 0.9),
+     (math.sqrt(0.05), (-0.2 / math.sqrt(0.05), 0, -0.1 / math.sqrt(0.05)))),
+    (ct.Wall("cone", point=(0, 0, 0), axis=(0, 0, 1), half_angle=math.pi / 4, z_min=1.0), (0.8, 0.0, 1.5),
+     (0.7 / math.sqrt(2), (-1 / math.sqrt(2), 0, 1 / math.sqrt(2)))),
     (ct.Wall("triangle", vertices=((0, 0, 0), (4, 0, 0), (0, 4, 0))), (1.0, 1.0, 0.25), (0.25, (0, 0, 1))),
     (ct.Wall("triangle", vertices=((0, 0, 0), (4, 0, 0), (0, 4, 0))), (-0.3, -0.4, 0.0), (math.inf, (0, 0, 0))),
 ])
@@ -294,6 +300,27 @@ def test_silo_rate_follows_beverloo_scaling_and_cli(tmp_path):
     sm = json.loads((out / "silo.json").read_text())
     assert len(sm["runs"]) == 2 and sm["runs"][1]["rate"] > sm["runs"][0]["rate"] > 0
     assert (out / "beverloo.png").stat().st_size > 0
+
+
+def test_silo_with_a_hopper_through_the_cli(tmp_path):
+    """A 2D silo on a V hopper (a cone wall in the plane) discharges disks and polygons; the 3D
+    silo and angles outside 5-85 deg are refused."""
+    import json
+
+    from damcrack.cli import main
+
+    for shape in ("disk", "polygon"):
+        out = tmp_path / shape
+        assert main(["grains", "silo", "--orifice-ratio", "6", "--width-ratio", "16", "--fill-ratio", "10",
+                     "--hopper-angle", "30", "--shape", shape, "--target-exits", "30", "--out", str(out),
+                     "--quiet"]) == 0
+        run = json.loads((out / "silo.json").read_text())["runs"][0]
+        assert run["rate"] > 0 and run["exits"] >= 30 and run["hopper_angle"] == 30.0
+        assert run["hopper_height"] == pytest.approx(5e-3 / math.tan(math.radians(30)), rel=1e-12)
+        assert run["worst_overlap"] < 0.3
+    assert main(["grains", "silo", "--3d", "--hopper-angle", "30", "--quiet", "--out", str(tmp_path / "x")]) == 2
+    with pytest.raises(InputError, match="hopper_angle"):
+        ex.silo_discharge(6, width_ratio=16, hopper_angle=90.0)
 
 
 def test_silo_of_polygons_through_the_slotted_floor_and_cli(tmp_path):

@@ -350,3 +350,40 @@ def test_slotted_plane_wall_for_polygons():
     assert out["weight_ratio"] == pytest.approx(1.0, abs=1e-5) and out["height"] > 0.49e-3
     out = ex.polygon_on_slotted_floor(0.0, 0.6e-3, disk=True, duration=0.02)
     assert out["height"] < 0.0 and out["weight_ratio"] == 0.0
+
+
+def test_cone_wall_in_the_plane_is_a_hopper_for_polygons():
+    """A cone with its axis in the plane acts as its two sides: a square cut by one side overlaps
+    the solid behind that line only (a triangle of closed-form area), the sides mirror each other,
+    a grain on the axis above a truncated V's orifice touches neither, and a cone along z is
+    refused for polygons."""
+    a = math.pi / 4
+    w = ct.Wall("cone", point=(0.0, 0.0, 0.0), axis=(0.0, 1.0, 0.0), half_angle=a).packed()
+    # side -1 of the axis +y is the line y = x (x > 0), its solid below it; the unit square
+    # x 0.7..1.7, y 0.5..1.5 overlaps it in the part y < x: 0.48 (x 0.7..1.5) + 0.2 (x 1.5..1.7)
+    sx, sy = _square(1.2, 1.0, side=1.0)
+    s, cx, cy, nx, ny, chord = pc.cone_wall_overlap(sx, sy, 4, 1.2, 1.0, 0.71, w, -1, 1e3, BUF)
+    exact = 0.68
+    assert s == pytest.approx(exact, rel=1e-12)
+    assert nx == pytest.approx(-math.sqrt(0.5), rel=1e-12) and ny == pytest.approx(math.sqrt(0.5), rel=1e-12)
+    assert pc.cone_wall_overlap(sx, sy, 4, 1.2, 1.0, 0.71, w, 1, 1e3, BUF)[0] == 0.0
+    mx, my = _square(-1.2, 1.0, side=1.0)
+    sm, cxm, cym, nxm, nym, chm = pc.cone_wall_overlap(mx, my, 4, -1.2, 1.0, 0.71, w, 1, 1e3, BUF)
+    assert sm == pytest.approx(s, rel=1e-12) and cxm == pytest.approx(-cx, rel=1e-12) and nxm == pytest.approx(-nx)
+    truncated = ct.Wall("cone", point=(0.0, 0.0, 0.0), axis=(0.0, 1.0, 0.0), half_angle=a, z_min=0.8).packed()
+    sx, sy = _square(0.0, 0.3, side=1.0)  # x -0.5..0.5 below the orifice's edges at (+-0.8, 0.8)
+    assert pc.cone_wall_overlap(sx, sy, 4, 0.0, 0.3, 0.71, truncated, 1, 1e3, BUF)[0] == 0.0
+    assert pc.cone_wall_overlap(sx, sy, 4, 0.0, 0.3, 0.71, truncated, -1, 1e3, BUF)[0] == 0.0
+    assert pc.cone_wall_overlap(sx, sy, 4, 0.0, 0.3, 0.71, w, 1, 1e3, BUF)[0] > 0.0  # the sharp V holds it
+    p = ex.squares_and_disks([[0.0, 0.0, 0.0]], [])
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=1e3)
+    with pytest.raises(InputError, match="walls.kind"):
+        DEM(p, mat, walls=[ct.Wall("cone", axis=(0.0, 0.0, 1.0), half_angle=a)])
+
+
+def test_square_slides_and_sticks_in_a_hopper():
+    out = ex.polygon_sliding_in_hopper(0.0)
+    assert out["acceleration"] == pytest.approx(0.5 * 9.81, rel=1e-9)  # g sin 30 deg
+    assert ex.polygon_sliding_in_hopper(0.8)["acceleration"] == pytest.approx(0.0, abs=1e-3)
+    out = ex.polygon_resting_in_hopper(orifice_half_width=0.8e-3, duration=0.03)
+    assert out["height"] < 0 and out["weight_ratio"] == 0.0  # through the orifice

@@ -240,7 +240,8 @@ class Wall:
     """A rigid wall. ``kind``: "plane" (``point``, ``normal`` into the granular side, optional
     ``hole_centre``/``hole_radius`` for an orifice), "cylinder" (``point`` on the axis, ``axis``,
     ``radius``, ``inside``), "cone" (``point`` = apex, ``axis`` from the apex into the cone,
-    ``half_angle`` [rad], contact for axial distance between ``z_min`` and ``z_max``), or
+    ``half_angle`` [rad], the wall between axial distances ``z_min`` and ``z_max``, with rims at
+    its ends; a cone with its axis in the plane is a 2D hopper's two sides), or
     "triangle" (``vertices`` (3, 3), one-sided: contact from the side of the right-handed normal).
     """
 
@@ -686,8 +687,9 @@ def _closest_on_triangle(px, py, pz, walls, w):
 def wall_gap(walls, w, px, py, pz, r):
     """(gap, nx, ny, nz): signed distance from the particle centre to wall ``w``, row w of the
     packed ``walls`` (contact when gap < r), and the unit normal from the wall towards the
-    centre; gap = inf when the wall does not act on this position (beyond a cone's range, over a
-    plane's hole). The table and an index, not a row view: a view is reference-counted (atomic
+    centre; gap = inf when the wall does not act on this position (behind a plane; on the axis of
+    a cylinder or cone); over a plane's hole, and where the nearest point of a cone's surface lies
+    beyond its axial range, the distance is to the rim. The table and an index, not a row view: a view is reference-counted (atomic
     operations) at every particle and wall."""
     kind = int(walls[w, 0])
     inf = np.inf
@@ -730,8 +732,6 @@ def wall_gap(walls, w, px, py, pz, r):
         ux, uy, uz = walls[w, 4], walls[w, 5], walls[w, 6]
         dx, dy, dz = px - walls[w, 1], py - walls[w, 2], pz - walls[w, 3]
         z = dx * ux + dy * uy + dz * uz
-        if z < walls[w, 8] or z > walls[w, 9]:
-            return inf, 0.0, 0.0, 0.0
         rx, ry, rz = dx - z * ux, dy - z * uy, dz - z * uz
         rho = math.sqrt(rx * rx + ry * ry + rz * rz)
         if rho == 0.0:
@@ -739,6 +739,20 @@ def wall_gap(walls, w, px, py, pz, r):
         sa = math.sin(walls[w, 7])
         ca = math.cos(walls[w, 7])
         gap = z * sa - rho * ca
+        # the nearest point of the whole cone's surface is the foot of the normal, at axial distance
+        # z - gap sin(a); beyond an end of the wall the nearest point is that end's rim (a circle of
+        # radius z_end tan(a)), as at a plane's hole. (Bounding the contact by the centre's axial
+        # distance instead would stretch a truncated cone's orifice edge by r sin(a) along the axis.)
+        foot = z - gap * sa
+        if foot < walls[w, 8] or foot > walls[w, 9]:
+            z_end = walls[w, 8] if foot < walls[w, 8] else walls[w, 9]
+            rim = z_end * sa / ca
+            ex, ey, ez = z_end * ux + rim * rx / rho, z_end * uy + rim * ry / rho, z_end * uz + rim * rz / rho
+            qx, qy, qz = dx - ex, dy - ey, dz - ez
+            dd = math.sqrt(qx * qx + qy * qy + qz * qz)
+            if dd == 0.0:
+                return inf, 0.0, 0.0, 0.0
+            return dd, qx / dd, qy / dd, qz / dd
         # normal into the cone: sin(a) u - cos(a) e_rho
         return gap, sa * ux - ca * rx / rho, sa * uy - ca * ry / rho, sa * uz - ca * rz / rho
     # triangle (one-sided)

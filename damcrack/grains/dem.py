@@ -536,7 +536,8 @@ class DEM:
 
 def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
     """What the polygon contact supports: area-based normal laws, sliding friction, plane walls
-    (a hole is a slot) and cylinders along z (circles in the plane)."""
+    (a hole is a slot), cylinders along z (circles in the plane) and cones with the axis in the
+    plane (a hopper's two sides)."""
     if material.model == "hertz":
         raise InputError("contacts.model", "Hertz has no meaning for the flat faces of polygons",
                          "linear or overlap-volume for polygons")
@@ -549,10 +550,11 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
         plane = w.kind == "plane" and abs(w.normal[2]) == 0  # a hole: a slot through the line
         axis = np.asarray(w.axis, float)
         circle = w.kind == "cylinder" and axis[0] == 0 and axis[1] == 0 and axis[2] != 0
-        if not (plane or circle):
+        hopper = w.kind == "cone" and axis[2] == 0
+        if not (plane or circle or hopper):
             raise InputError("walls.kind", f"{w.kind} (normal {tuple(w.normal)}, axis {tuple(w.axis)}) with polygons",
-                             "plane walls with the normal in the x-y plane (a hole is a slot), or cylinders along z, "
-                             "for polygons")
+                             "plane walls with the normal in the x-y plane (a hole is a slot), cylinders along z, "
+                             "or cones with the axis in the x-y plane (a hopper), for polygons")
         if w.material is not None and w.material.model == "hertz":
             raise InputError("walls.material.model", "hertz with polygons", "linear or overlap-volume")
 

@@ -158,8 +158,14 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
                    friction: float = 0.5, restitution: float = 0.5, steps_per_contact: int = 25,
                    max_overlap_fraction: float = 0.02, transient: float = 15.0, window: float = 80.0,
                    target_exits: int = 400, g: float = 9.81, seed: int = 3, progress: bool = False,
-                   wall_friction: float | None = None, shape: str = "disk") -> dict:
+                   wall_friction: float | None = None, shape: str = "disk",
+                   hopper_angle: float | None = None) -> dict:
     """Discharge of a flat-bottomed 2D silo (disks, a slot orifice) at constant fill height.
+
+    ``hopper_angle`` (degrees from the vertical, 5 to 85): a V hopper instead of the flat floor,
+    a cone wall in the plane whose sides meet the orifice's edges at y = 0 and the side walls
+    ((W - D0)/2) / tan(angle) higher; the fill height and the solid-fraction window are then
+    counted from the hopper's top.
 
     ``shape = "polygon"``: irregular convex pentagons and hexagons instead of disks, each
     inscribed in the disk it replaces (vertices at random angles, 2 pi (j + u) / N with u in
@@ -199,15 +205,21 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
         raise InputError("silo.target_exits", f"{target_exits}", ">= 10 disks")
     if shape not in ("disk", "polygon"):
         raise InputError("silo.shape", f"{shape!r}", "disk or polygon")
+    if hopper_angle is not None and not (5.0 <= hopper_angle <= 85.0):
+        raise InputError("silo.hopper_angle", f"{hopper_angle:g} deg", "5 to 85 deg from the vertical")
     W, H, D0 = width_ratio * d, fill_ratio * d, orifice_ratio * d
     mean_area = math.pi / 4 * d**2 * (1 + polydispersity**2 / 12)
-    n = int(round(0.82 * W * H / mean_area))
+    # a hopper's V: its height, and the area it adds below the fill
+    h_v = 0.0 if hopper_angle is None else 0.5 * (W - D0) / math.tan(math.radians(hopper_angle))
+    n = int(round(0.82 * (W * H + 0.5 * (W + D0) * h_v) / mean_area))
     diam = d * (1 + polydispersity * (rng.random(n) - 0.5))
     radius = 0.5 * diam
     r_max = float(radius.max())
-    h0 = H * 0.82 / 0.70  # a loose start at area fraction 0.7: a short fall to the settled fill
+    # a loose start at area fraction 0.7 (above the hopper, if any): a short fall to the settled fill
+    h0 = (H + 0.5 * (W + D0) * h_v / W) * 0.82 / 0.70
     loose = random_packing(radius, (W, h0, 0.0), periodic=(False, False, False), ndim=2, rng=rng,
                            overlap_tolerance=1e-4)
+    loose.position[:, 1] += h_v
     radius = loose.radius  # sorted spatially with the positions
     if shape == "polygon":
         verts = []
@@ -235,8 +247,14 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
     sides = [ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(1.0, 0.0, 0.0), material=side_mat),
              ct.Wall("plane", point=(W, 0.0, 0.0), normal=(-1.0, 0.0, 0.0), material=side_mat)]
     floor_closed = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0))
+    hopper = []
+    if hopper_angle is not None:
+        a = math.radians(hopper_angle)
+        hopper = [ct.Wall("cone", point=(0.5 * W, -0.5 * D0 / math.tan(a), 0.0), axis=(0.0, 1.0, 0.0), half_angle=a,
+                          z_min=0.5 * D0 / math.tan(a), material=side_mat)]
     t_unit = math.sqrt(d / g)
-    fill = DEM(part, mat, walls=sides + [floor_closed], gravity=(0.0, -g, 0.0), drag=g / (2.0 * math.sqrt(g * d)))
+    fill = DEM(part, mat, walls=sides + hopper + [floor_closed], gravity=(0.0, -g, 0.0),
+               drag=g / (2.0 * math.sqrt(g * d)))
     fill.dt = fill.contact_time / steps_per_contact
     settle_steps = 0
     per_unit = int(math.ceil(t_unit / fill.dt))
@@ -247,12 +265,13 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
             break
     surface = float(part.position[:, 1].max())  # the settled fill height, held by the refill
     floor = ct.Wall("plane", point=(0.5 * W, 0.0, 0.0), normal=(0.0, 1.0, 0.0), hole_radius=0.5 * D0)
-    dem = DEM(part, mat, walls=sides + [floor], gravity=(0.0, -g, 0.0), overlap_tolerance=0.25)  # settled under load
+    bottom = hopper if hopper else [floor]
+    dem = DEM(part, mat, walls=sides + bottom, gravity=(0.0, -g, 0.0), overlap_tolerance=0.25)  # settled under load
     dem.dt = dem.contact_time / steps_per_contact
     slot = 1.1 * 2 * r_max
     n_slots = max(1, int((W - 2 * r_max) // slot))
     in_window = lambda pos: ((pos[:, 0] > 0.25 * W) & (pos[:, 0] < 0.75 * W)  # noqa: E731
-                             & (pos[:, 1] > 0.4 * H) & (pos[:, 1] < 0.7 * H))
+                             & (pos[:, 1] > h_v + 0.4 * H) & (pos[:, 1] < h_v + 0.7 * H))
     window_area = 0.5 * W * 0.3 * H
 
     def refill(pos, out):
@@ -271,6 +290,7 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
                      f"silo D0/d={orifice_ratio:g}", shape, progress)
     t, m = res["t"], res["m"]
     return {"orifice_ratio": float(orifice_ratio), "width_ratio": width_ratio, "fill_ratio": fill_ratio,
+            "hopper_angle": hopper_angle, "hopper_height": h_v,
             "diameter": d, "density": density, "rate": res["rate"], "rate_error": res["rate_error"],
             "solid_fraction": res["solid_fraction"], "exits": res["exits"], "clogs": res["clogs"],
             "measured_time": float(t[-1]) if t.size else 0.0, "particles": n,
@@ -1121,3 +1141,115 @@ def polygon_on_slotted_floor(offset: float, slot_half_width: float, side: float 
     return {"weight_ratio": carried / (dem.mass[i] * g), "height": float(p.position[i, 1]),
             "drift": abs(float(p.position[i, 0]) - offset), "speed": float(np.abs(p.velocity[i]).max()),
             "spin": abs(float(p.omega[i, 2])), "fall_time": float(dem.time)}
+
+
+def _hopper(half_angle: float, orifice_half_width: float = 0.0) -> ct.Wall:
+    """A V hopper in the plane: a cone wall with its apex at the origin and its axis up (+y),
+    truncated where the sides are ``orifice_half_width`` from the axis."""
+    return ct.Wall("cone", point=(0.0, 0.0, 0.0), axis=(0.0, 1.0, 0.0), half_angle=half_angle,
+                   z_min=orifice_half_width / math.tan(half_angle))
+
+
+def _hopper_support(dem: DEM, i: int, wall: ct.Wall, stiffness: float, g: float) -> float:
+    """Vertical force the hopper's two sides carry on grain i (k S/L along each side's normal,
+    at the end of the run) / m g."""
+    from . import polygon_contacts as pc
+
+    packed = wall.packed()
+    buf = np.zeros((pc.ROWS, 16))
+    p = dem.particles
+    if int(dem.n_vertices[i]) > 0:
+        xs, ys = _world_outline(dem, i)
+        n, reach = len(xs), float(p.radius[i])
+    else:
+        xs = ys = np.zeros(0)
+        n, reach = 0, float(p.inner_radius[i])
+    carried = 0.0
+    for side_sign in (-1, 1):
+        s, _, _, _, ny, chord = pc.cone_wall_overlap(xs, ys, n, p.position[i, 0], p.position[i, 1], reach, packed,
+                                                     side_sign, 1e3 * reach, buf)
+        if s > 0 and chord > 0:
+            carried += stiffness * s / chord * ny
+    return carried / (dem.mass[i] * g)
+
+
+def polygon_sliding_in_hopper(friction: float, half_angle: float = math.pi / 3, side: float = 1e-3,
+                              stiffness: float = 1.0e3, restitution: float = 0.3, settle: float = 0.01,
+                              window: float = 0.01) -> dict:
+    """A square of ``side`` lying flat on one side of a V hopper in the plane (a cone wall with its
+    axis up, :func:`_hopper`), released at rest 5 mm up the axis: on that side, inclined at
+    90 deg - ``half_angle`` to the horizontal, it slides down with a = g (cos a - mu sin a), or
+    sticks where mu >= cot a (a the half-angle). The default side, 30 deg to the horizontal, is
+    below the square's tipping angle (45 deg) and keeps the friction's moment inside the middle
+    third of the face (mu < 1/3), so the face stays in contact all along. After ``settle`` s (the normal contact's
+    vibration has died out), the distance travelled along the side over ``window`` s is fitted by
+    a quadratic. Returns the fitted acceleration along the side [m/s^2] (down positive), the
+    prediction, the spin [rad/s], the normal force / (m g sin a) and the distance to the side's
+    line at the end (negative: overlapping)."""
+    g = 9.81
+    wall = _hopper(half_angle)
+    sa, ca = math.sin(half_angle), math.cos(half_angle)
+    # the side x < 0 (side -1 of the cone: e = (-1, 0) for the axis +y), its direction up the
+    # side (-sin a, cos a) and its normal towards the grains (cos a, sin a)
+    up = np.array([-sa, ca])
+    normal = np.array([ca, sa])
+    z = 5e-3
+    foot = z * np.array([-math.tan(half_angle), 1.0])
+    half = 0.5 * side
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    m = GLASS["density"] * side * side * side
+    # at the static overlap of the mean-depth law, k delta = m g sin a: little normal vibration
+    delta = m * g * sa / stiffness
+    centre = foot + (half - delta) * normal
+    p = Particles.polygons([[centre[0], centre[1], 0.0]], regular_polygon(4, side / math.sqrt(2)), GLASS["density"],
+                           angle=half_angle - math.pi / 2)
+    p.ndim = 2
+    p.depth = side
+    dem = DEM(p, mat, walls=[wall], gravity=(0.0, -g, 0.0))
+    dem.run(settle)
+    times, along = [], []
+    t_end = settle + window
+    while dem.time < t_end * (1 - 1e-12):
+        dem.run(min(window / 40, t_end - dem.time))
+        times.append(dem.time)
+        along.append(-float((p.position[0, :2] - foot) @ up))  # distance travelled down the side
+    coef = np.polyfit(np.asarray(times) - settle, np.asarray(along), 2)
+    predicted = g * (ca - friction * sa) if friction < ca / sa else 0.0
+    gap = float((p.position[0, :2] - foot) @ normal) - half
+    return {"acceleration": float(2 * coef[0]), "predicted": predicted, "spin": abs(float(p.omega[0, 2])),
+            "normal_force_ratio": float(-gap * stiffness / (m * g * sa)) if gap < 0 else 0.0, "gap": gap}
+
+
+def polygon_resting_in_hopper(disk: bool = False, orifice_half_width: float = 0.0, half_angle: float = math.pi / 4,
+                              side: float = 1e-3, stiffness: float = 1.0e3, friction: float = 0.0,
+                              restitution: float = 0.3, duration: float = 0.3) -> dict:
+    """A square of ``side`` turned to sit with two faces on the sides of a V hopper of half-angle
+    pi/4 (``half_angle``), or with ``disk`` a disk of diameter ``side`` in a mixed set, dropped on
+    the axis from 1 um above its resting place; ``orifice_half_width`` > 0 truncates the hopper.
+    It rests on both sides, or falls through a wide orifice. Without friction (the default) the
+    normal forces alone carry the weight (with friction the springs of the settling keep part of
+    it: a wedge is statically indeterminate). Returns the vertical force the two sides' normal
+    forces carry / m g, the centre's height [m], the sideways drift [m], the speed [m/s], the spin
+    [rad/s] and the run's time [s]."""
+    g = 9.81
+    wall = _hopper(half_angle, orifice_half_width)
+    half = 0.5 * side
+    # resting height on the axis: the centre half a side (a radius) from each side's line
+    rest = half / math.sin(half_angle)
+    start = rest + 1e-6
+    if disk:
+        p = squares_and_disks([[0.0, 10 * side + rest, 0.0]], [[0.0, start, 0.0]], side=side, radius=half,
+                              fixed_squares=True)
+        i = 1
+    else:
+        p = Particles.polygons([[0.0, start, 0.0]], regular_polygon(4, side / math.sqrt(2)), GLASS["density"],
+                               angle=math.pi / 4)
+        p.ndim = 2
+        p.depth = side
+        i = 0
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    dem = DEM(p, mat, walls=[wall], gravity=(0.0, -g, 0.0))
+    dem.run(duration)
+    return {"weight_ratio": _hopper_support(dem, i, wall, stiffness, g), "height": float(p.position[i, 1]),
+            "rest_height": rest, "start_height": start, "drift": abs(float(p.position[i, 0])),
+            "speed": float(np.abs(p.velocity[i]).max()), "spin": abs(float(p.omega[i, 2])), "time": float(dem.time)}

@@ -27,6 +27,9 @@ wall's normal and the chord where the outline crosses the line. Cylinder walls a
 circles in the plane: a post (outside) acts on the polygon's intersection with its disk, a drum
 (inside) on the part beyond its circle, each with the normal perpendicular to the chord where the
 outlines cross (disks of a mixed set: the lens, or the disk less the lens, on the line of centres).
+A cone whose axis lies in the plane is a hopper: its section through the axis, two lines from the
+apex at the half-angle either side of the axis, each acting by the polygon's overlap with the solid
+behind it from axial distance z_min to z_max (z_min > 0 leaves an orifice between them).
 
 When the outlines do not cross at two points (one polygon inside the other, or edges that
 coincide exactly), the normal falls back to the line of centroids and L to the overlap's width
@@ -505,23 +508,16 @@ def _cylinder(P, n, ccx, ccy, R, inside, pcx, pcy):
 
 
 @njit(cache=True)
-def _slot_piece(P, n, px, py, radius, walls, w, side, far):
-    """The wall part on one ``side`` (-1, +1 along the tangent (n_y, -n_x)) of a plane wall's slot
-    (``walls[w]``: point = the slot's centre, half-width = the hole radius), as the convex
-    quadrilateral beyond the line from the slot's edge out to ``far`` (rows 2-3 of P), against
-    the polygon in rows 0-1 (n vertices; n = 0: a disk of ``radius`` at (px, py)): (S, cx, cy, nx,
-    ny, L) by the polygons' overlap (:func:`_overlap`, or :func:`_circle_polygon` for a disk). The
-    normal, perpendicular to the chord where the outlines cross, points from the slot's edge
-    towards the grain: a grain on the floor gets the wall's normal, one pressed against the
-    edge a tilted one."""
-    wx, wy, nwx, nwy, half = walls[w, 1], walls[w, 2], walls[w, 4], walls[w, 5], walls[w, 7]
-    tx, ty = nwy, -nwx  # (t, n) right-handed: the quadrilaterals below are counter-clockwise
-    ex = wx + side * half * tx
-    ey = wy + side * half * ty
-    fx = wx + side * far * tx
-    fy = wy + side * far * ty
-    # counter-clockwise: edge, edge - far n, far end - far n, far end (side +1); reversed for -1
-    if side > 0:
+def _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, ccw, bcx, bcy, br, rdx, rdy):
+    """A wall's solid part behind the segment from E = (ex, ey) to F = (fx, fy), whose normal
+    (nwx, nwy) points towards the grains: the convex quadrilateral E, E - far n, F - far n, F
+    (rows 2-3 of P; ``ccw`` says that this order is counter-clockwise, else it is reversed),
+    against the polygon in rows 0-1 (n vertices; n = 0: a disk of ``radius`` at (px, py)): (S, cx,
+    cy, nx, ny, L) by the polygons' overlap (:func:`_overlap`, or :func:`_circle_polygon` for a
+    disk). (bcx, bcy, br): a circle holding the quadrilateral, for the edge culling. The normal is
+    perpendicular to the chord where the outlines cross, on the side of (rdx, rdy): a grain on the
+    face gets the wall's normal, one pressed against the end E a tilted one."""
+    if ccw:
         P[2, 0], P[3, 0] = ex, ey
         P[2, 1], P[3, 1] = ex - far * nwx, ey - far * nwy
         P[2, 2], P[3, 2] = fx - far * nwx, fy - far * nwy
@@ -532,10 +528,64 @@ def _slot_piece(P, n, px, py, radius, walls, w, side, far):
         P[2, 2], P[3, 2] = ex - far * nwx, ey - far * nwy
         P[2, 3], P[3, 3] = ex, ey
     if n == 0:
-        s, cx, cy, nx, ny, chord, _ = _circle_polygon(P, 2, 4, px, py, radius, px - ex, py - ey)
+        s, cx, cy, nx, ny, chord, _ = _circle_polygon(P, 2, 4, px, py, radius, rdx, rdy)
         return s, cx, cy, nx, ny, chord
-    s, cx, cy, nx, ny, chord, _ = _overlap(P, n, 4, px - ex, py - ey, px, py, radius, wx, wy, 2.0 * far)
+    s, cx, cy, nx, ny, chord, _ = _overlap(P, n, 4, rdx, rdy, px, py, radius, bcx, bcy, br)
     return s, cx, cy, nx, ny, chord
+
+
+@njit(cache=True)
+def _slot_piece(P, n, px, py, radius, walls, w, side, far):
+    """The wall part on one ``side`` (-1, +1 along the tangent (n_y, -n_x)) of a plane wall's slot
+    (``walls[w]``: point = the slot's centre, half-width = the hole radius), as the convex
+    quadrilateral beyond the line from the slot's edge out to ``far`` (:func:`_ray_piece`), the
+    normal on the side of the grain's centre seen from the edge (so it tilts at the edge)."""
+    wx, wy, nwx, nwy, half = walls[w, 1], walls[w, 2], walls[w, 4], walls[w, 5], walls[w, 7]
+    tx, ty = nwy, -nwx  # (t, n) right-handed: side +1's quadrilateral is counter-clockwise
+    ex = wx + side * half * tx
+    ey = wy + side * half * ty
+    fx = wx + side * far * tx
+    fy = wy + side * far * ty
+    return _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, side > 0, wx, wy, 2.0 * far, px - ex,
+                      py - ey)
+
+
+@njit(cache=True)
+def _cone_line(walls, w, side):
+    """One side (-1, +1) of a cone wall whose axis lies in the plane (a 2D hopper: the cone's
+    section through its axis). With apex A, unit axis u, half-angle a and e = (-u_y, u_x), the
+    side is the line A + t (cos a u + side sin a e), t >= 0, and its normal towards the grains
+    is sin a u - side cos a e (the 3D cone's normal, :func:`damcrack.grains.contacts.wall_gap`).
+    Returns (ex, ey, nx, ny, tan a): the point at axial distance z_min, and the normal."""
+    ax, ay, ux, uy = walls[w, 1], walls[w, 2], walls[w, 4], walls[w, 5]
+    sa = math.sin(walls[w, 7])
+    ca = math.cos(walls[w, 7])
+    ta = sa / ca
+    qx = -uy * side
+    qy = ux * side
+    z0 = walls[w, 8]
+    return ax + z0 * (ux + ta * qx), ay + z0 * (uy + ta * qy), sa * ux - ca * qx, sa * uy - ca * qy, ta
+
+
+@njit(cache=True)
+def _cone_piece(P, n, px, py, radius, walls, w, side, far):
+    """The solid part behind one side of a cone wall in the plane (:func:`_cone_line`), from
+    axial distance z_min to z_max (or ``far`` beyond z_min), ``far`` deep: :func:`_ray_piece`.
+    A truncated cone (z_min > 0) leaves an orifice of half-width z_min tan a between the sides;
+    a grain pressed against its edge gets a tilted normal, as at a slot's edge. The normal takes
+    the side's normal's sense (the direction from the apex to the grain would turn it into the
+    wall for a grain whose centre has crossed the line)."""
+    ex, ey, nwx, nwy, ta = _cone_line(walls, w, side)
+    ux, uy = walls[w, 4], walls[w, 5]
+    z0 = walls[w, 8]
+    length = min(walls[w, 9], z0 + far) - z0  # along the axis
+    qx = -uy * side
+    qy = ux * side
+    fx = ex + length * (ux + ta * qx)
+    fy = ey + length * (uy + ta * qy)
+    ccw = (fx - ex) * nwy - (fy - ey) * nwx > 0.0
+    reach = length * math.sqrt(1.0 + ta * ta) + far
+    return _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, ccw, ex, ey, 2.0 * reach, nwx, nwy)
 
 
 @njit(cache=True)
@@ -548,6 +598,19 @@ def slotted_wall_overlap(px, py, n, cx0, cy0, radius, wall, side, far, buf):
         buf[1, k] = py[k]
     walls = wall.reshape(1, -1)
     return _slot_piece(buf, n, cx0, cy0, radius, walls, 0, side, far)
+
+
+@njit(cache=True)
+def cone_wall_overlap(px, py, n, cx0, cy0, radius, wall, side, far, buf):
+    """:func:`_cone_piece` for the convex counter-clockwise polygon (px, py)[:n] with centroid
+    (cx0, cy0) and circumscribed ``radius`` (n = 0: a disk of ``radius`` at (cx0, cy0)), the
+    packed cone wall ``wall`` (one row, axis in the plane) and its ``side`` (-1, +1).
+    ``buf``: scratch (ROWS, >= n + 5)."""
+    for k in range(n):
+        buf[0, k] = px[k]
+        buf[1, k] = py[k]
+    walls = wall.reshape(1, -1)
+    return _cone_piece(buf, n, cx0, cy0, radius, walls, 0, side, far)
 
 
 @njit(cache=True)
@@ -719,16 +782,17 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
 def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, walls, wprm, whist, dt, force, torque,
                         energy, buf):
     """Contacts of every free polygon with every wall at rest: planes (the part beyond the line;
-    with a slot, the two parts beside it, :func:`_slot_piece`) and cylinders along z
-    (:func:`_cylinder`, disks :func:`disk_cylinder_overlap`). History per (particle, wall, part):
-    rows 2 (i n_walls + w) and the next (a slot's second part)."""
+    with a slot, the two parts beside it, :func:`_slot_piece`), cylinders along z
+    (:func:`_cylinder`, disks :func:`disk_cylinder_overlap`) and cones with the axis in the plane
+    (a hopper's two sides, :func:`_cone_piece`). History per (particle, wall, part): rows
+    2 (i n_walls + w) and the next (the second part of a slot or a cone)."""
     n = pos.shape[0]
     nw = walls.shape[0]
     contacts = 0
     worst = 0.0
-    far = 0.0  # how far a slotted wall's parts reach: only when one has a slot
+    far = 0.0  # how far the parts of slotted and cone walls reach: only when there is one
     for w in range(nw):
-        if walls[w, 0] == ct.PLANE and walls[w, 7] > 0.0:
+        if (walls[w, 0] == ct.PLANE and walls[w, 7] > 0.0) or walls[w, 0] == ct.CONE:
             for i in range(n):
                 far = max(far, 1.0e3 * radius[i])
             break
@@ -740,7 +804,8 @@ def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, wal
             buf[1, q] = wv[i, q, 1]
         for w in range(nw):
             slot = walls[w, 0] == ct.PLANE and walls[w, 7] > 0.0
-            for part in range(2 if slot else 1):
+            cone = walls[w, 0] == ct.CONE
+            for part in range(2 if slot or cone else 1):
                 k = 2 * (i * nw + w) + part
                 if slot:
                     # a slot: the wall's two parts beside it, each a polygon contact of its own
@@ -751,6 +816,17 @@ def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, wal
                         s, cx, cy, nx, ny, chord = _slot_piece(buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w,
                                                                2 * part - 1, far)
                     if s > 0.0 and nv[i] == 0:  # a disk: the point on the line through its centre along n
+                        cx = pos[i, 0] - (reach - s / chord) * nx
+                        cy = pos[i, 1] - (reach - s / chord) * ny
+                elif cone:
+                    # a hopper in the plane: its two sides, each a polygon contact of its own
+                    s = 0.0
+                    reach = radius[i] if nv[i] > 0 else inner[i]
+                    ex, ey, nwx, nwy, _ = _cone_line(walls, w, 2 * part - 1)
+                    if (pos[i, 0] - ex) * nwx + (pos[i, 1] - ey) * nwy < reach:
+                        s, cx, cy, nx, ny, chord = _cone_piece(buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w,
+                                                               2 * part - 1, far)
+                    if s > 0.0 and nv[i] == 0:
                         cx = pos[i, 0] - (reach - s / chord) * nx
                         cy = pos[i, 1] - (reach - s / chord) * ny
                 elif walls[w, 0] == ct.CYLINDER:

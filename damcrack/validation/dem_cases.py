@@ -384,6 +384,60 @@ def polygon_slot():
     return rows
 
 
+@case("dem.polygon_hopper")
+def polygon_hopper():
+    """A cone wall with its axis in the plane for 2D polygon sets (a V hopper): a square sliding
+    or sticking on one side, a square and a disk resting in the V, truncated or not, and falling
+    through a wide orifice."""
+    name = "dem.polygon_hopper"
+    rows = []
+    g = 9.81
+    a = math.pi / 3
+    incline = "a block on an incline at 30 deg: a = g (sin 30 - mu cos 30) while sliding (mu < tan 30)"
+    out = ex.polygon_sliding_in_hopper(0.0, a)
+    rows.append(relative_row(name, "1 mm square on a side of a 60 deg half-angle hopper, no friction: acceleration "
+                             "along the side", out["acceleration"], out["predicted"], "m/s^2", 1e-9, incline,
+                             f"normal force / (m g sin a) {out['normal_force_ratio']:.10f}, spin {out['spin']:.1e} rad/s"))
+    out = ex.polygon_sliding_in_hopper(0.3, a)
+    rows.append(relative_row(name, "the same square, friction 0.3: acceleration along the side", out["acceleration"],
+                             out["predicted"], "m/s^2", 1e-3, incline + "; the tolerance holds the rocking of the face "
+                             "under the friction's moment, which the quadratic fit sees", f"spin {out['spin']:.2f} rad/s "
+                             "at the end of the window"))
+    out = ex.polygon_sliding_in_hopper(0.8, a)
+    rows.append(Row(name, "the same square, friction 0.8 (above tan 30 deg = 0.577): acceleration along the side / g",
+                    out["acceleration"] / g, 0.0, "-", "below 1e-4 in magnitude", bool(abs(out["acceleration"] / g) < 1e-4),
+                    "static friction holds a block where mu >= tan(incline)", f"spin {out['spin']:.2f} rad/s"))
+    k = 1.0e3
+    out = ex.polygon_resting_in_hopper(stiffness=k)
+    rows.append(relative_row(name, "1 mm square resting on two faces in a 90 deg V, no friction: vertical force of the "
+                             "sides / (m g)", out["weight_ratio"], 1.0, "-", 1e-6, "static equilibrium of the mean-depth "
+                             "law on both sides", f"drift {out['drift']:.1e} m, spin {out['spin']:.1e} rad/s"))
+    m = 2500.0 * 1e-9
+    sink = m * g / (2 * k * math.sin(math.pi / 4) ** 2)
+    rows.append(relative_row(name, "the same square: height of its centre", out["height"], out["rest_height"] - sink, "m",
+                             1e-6, "half a side / sin a above the apex, less the overlap: each side carries m g / (2 "
+                             "sin a), so the centre sinks m g / (2 k sin^2 a)", f"sink {sink:.3e} m"))
+    out = ex.polygon_resting_in_hopper(orifice_half_width=0.3e-3, stiffness=k)
+    rows.append(relative_row(name, "the same square over a 0.6 mm orifice (the V truncated): vertical force / (m g)",
+                             out["weight_ratio"], 1.0, "-", 1e-6, "static equilibrium on the two truncated sides",
+                             f"drift {out['drift']:.1e} m, spin {out['spin']:.1e} rad/s"))
+    out = ex.polygon_resting_in_hopper(disk=True, stiffness=k)
+    rows.append(relative_row(name, "1 mm disk (mixed set) resting in the 90 deg V: height of its centre", out["height"],
+                             out["rest_height"], "m", 1e-4, "a circle touching both sides: r / sin a; the tolerance holds "
+                             "the contacts' overlap at rest (about m g / k = 2e-8 m)",
+                             f"vertical force / (m g) {out['weight_ratio']:.7f}, drift {out['drift']:.1e} m"))
+    t = 0.05
+    for disk, half_width, what in ((False, 0.8e-3, "1 mm square (0.71 mm half-diagonal) over a 1.6 mm orifice"),
+                                   (True, 0.6e-3, "1 mm disk over a 1.2 mm orifice")):
+        out = ex.polygon_resting_in_hopper(disk=disk, orifice_half_width=half_width, stiffness=k, duration=t)
+        free = out["start_height"] - 0.5 * g * out["time"] ** 2
+        rows.append(Row(name, f"{what}: falls through untouched, height after {t:g} s / free fall", out["height"] / free,
+                        1.0, "-", "relative 1e-9", abs(out["height"] / free - 1.0) < 1e-9 and out["weight_ratio"] == 0.0,
+                        "free fall y0 - g t^2 / 2 (velocity Verlet is exact at constant acceleration)",
+                        f"t = {out['time']:.6g} s"))
+    return rows
+
+
 @case("dem.polygon_contacts")
 def polygon_contacts():
     """2D convex polygons by their overlap area (Tillemans & Herrmann 1995): restitution and
