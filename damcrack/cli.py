@@ -454,13 +454,11 @@ def _cmd_grains_silo(args) -> int:
     runs = []
     if args.three_d and args.shape != "disk":
         raise InputError("silo.shape", f"{args.shape} with --3d", "disk (spheres) for the 3D silo")
-    if args.three_d and args.hopper_angle is not None:
-        raise InputError("silo.hopper_angle", "with --3d", "a 2D silo (the 3D silo is flat-bottomed)")
     for ratio in args.orifice_ratio:
         if args.three_d:
             r = ex.silo_discharge_3d(ratio, silo_ratio=args.width_ratio, fill_ratio=args.fill_ratio,
                                      diameter=args.diameter_m, friction=args.friction, target_exits=args.target_exits,
-                                     seed=args.seed, progress=not args.quiet)
+                                     seed=args.seed, progress=not args.quiet, hopper_angle=args.hopper_angle)
             unit, what = "kg/s", "spheres"
         else:
             r = ex.silo_discharge(ratio, width_ratio=args.width_ratio, fill_ratio=args.fill_ratio,
@@ -667,8 +665,8 @@ def build_parser() -> argparse.ArgumentParser:
     grs.add_argument("--shape", choices=("disk", "polygon"), default="disk",
                      help="2D grains: disks, or irregular convex pentagons and hexagons (d their circumscribed "
                           "diameter) through a slotted floor")
-    grs.add_argument("--hopper-angle", type=float, help="2D: a V hopper of this half-angle from the vertical [deg] "
-                     "instead of the flat floor (its walls take --wall-friction)")
+    grs.add_argument("--hopper-angle", type=float, help="a hopper of this half-angle from the vertical [deg] instead "
+                     "of the flat floor: a V in 2D (its walls take --wall-friction), a cone with --3d")
     grs.add_argument("--friction", type=float, default=0.5)
     grs.add_argument("--wall-friction", type=float, help="side-wall friction (default: --friction)")
     grs.add_argument("--target-exits", type=int, default=400, help="disks counted per orifice")

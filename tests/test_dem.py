@@ -303,13 +303,13 @@ def test_silo_rate_follows_beverloo_scaling_and_cli(tmp_path):
 
 
 def test_silo_with_a_hopper_through_the_cli(tmp_path):
-    """A 2D silo on a V hopper (a cone wall in the plane) discharges disks and polygons; the 3D
-    silo and angles outside 5-85 deg are refused."""
+    """A 2D silo on a V hopper (a cone wall in the plane) discharges polygons, the 3D silo on a
+    conical hopper spheres; angles outside 5-85 deg are refused."""
     import json
 
     from damcrack.cli import main
 
-    for shape in ("disk", "polygon"):
+    for shape in ("polygon",):  # the disks' cone contact is the spheres' (wall_gap), run in 3D below
         out = tmp_path / shape
         assert main(["grains", "silo", "--orifice-ratio", "6", "--width-ratio", "16", "--fill-ratio", "10",
                      "--hopper-angle", "30", "--shape", shape, "--target-exits", "30", "--out", str(out),
@@ -318,9 +318,16 @@ def test_silo_with_a_hopper_through_the_cli(tmp_path):
         assert run["rate"] > 0 and run["exits"] >= 30 and run["hopper_angle"] == 30.0
         assert run["hopper_height"] == pytest.approx(5e-3 / math.tan(math.radians(30)), rel=1e-12)
         assert run["worst_overlap"] < 0.3
-    assert main(["grains", "silo", "--3d", "--hopper-angle", "30", "--quiet", "--out", str(tmp_path / "x")]) == 2
+    out = tmp_path / "3d"
+    assert main(["grains", "silo", "--3d", "--orifice-ratio", "4", "--width-ratio", "10", "--fill-ratio", "6",
+                 "--hopper-angle", "45", "--target-exits", "30", "--out", str(out), "--quiet"]) == 0
+    run = json.loads((out / "silo.json").read_text())["runs"][0]
+    assert run["rate"] > 0 and run["exits"] >= 30 and run["worst_overlap"] < 0.3
+    assert run["hopper_height"] == pytest.approx(3e-3, rel=1e-12)  # (R - D0/2) / tan 45 deg
     with pytest.raises(InputError, match="hopper_angle"):
         ex.silo_discharge(6, width_ratio=16, hopper_angle=90.0)
+    with pytest.raises(InputError, match="hopper_angle"):
+        ex.silo_discharge_3d(4, silo_ratio=10, hopper_angle=2.0)
 
 
 def test_silo_of_polygons_through_the_slotted_floor_and_cli(tmp_path):

@@ -303,9 +303,14 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
                       friction: float = 0.5, restitution: float = 0.5, steps_per_contact: int = 25,
                       max_overlap_fraction: float = 0.02, transient: float = 15.0, window: float = 80.0,
                       target_exits: int = 400, min_window: float = 5.0, g: float = 9.81, seed: int = 3,
-                      progress: bool = False) -> dict:
+                      progress: bool = False, hopper_angle: float | None = None) -> dict:
     """Discharge of a flat-bottomed cylindrical silo of spheres through a round orifice (3D) at
     constant fill height: Beverloo's W = C rho_b sqrt(g) (D0 - k d)^(5/2).
+
+    ``hopper_angle`` (degrees from the vertical, 5 to 85): a conical hopper instead of the flat
+    floor (the PREX chamber's is 45 deg), a cone wall from the orifice's rim at z = 0 up to the
+    cylinder, (R - D0/2) / tan(angle) higher; the fill height and the solid-fraction window are
+    then counted from the hopper's top.
 
     The silo is ``silo_ratio`` mean diameters across (default max(2.5 D0/d, D0/d + 12)) and
     filled ``fill_ratio`` diameters high (default 1.2 silo diameters). As in
@@ -328,9 +333,14 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
         raise InputError("silo.fill_ratio", f"{fill_ratio:g}", ">= 4 diameters")
     if not (target_exits >= 10):
         raise InputError("silo.target_exits", f"{target_exits}", ">= 10 spheres")
+    if hopper_angle is not None and not (5.0 <= hopper_angle <= 85.0):
+        raise InputError("silo.hopper_angle", f"{hopper_angle:g} deg", "5 to 85 deg from the vertical")
     R, H, D0 = 0.5 * silo_ratio * d, fill_ratio * d, orifice_ratio * d
     v_mean = math.pi / 6 * d**3 * (1 + polydispersity**2 / 4)
-    h0 = H * 0.62 / 0.35  # a loose start at solid fraction 0.35
+    # a hopper: its height, and the frustum's volume below the fill (as a height of the cylinder)
+    h_c = 0.0 if hopper_angle is None else (R - 0.5 * D0) / math.tan(math.radians(hopper_angle))
+    frustum = h_c * (R * R + 0.5 * R * D0 + 0.25 * D0 * D0) / (3.0 * R * R)
+    h0 = (H + frustum) * 0.62 / 0.35  # a loose start at solid fraction 0.35 (above the hopper, if any)
     n_box = int(round(0.35 * (2 * R) ** 2 * h0 / v_mean))
     radius = 0.5 * d * (1 + polydispersity * (rng.random(n_box) - 0.5))
     r_max = float(radius.max())
@@ -338,14 +348,22 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
                          overlap_tolerance=1e-4)
     inside = np.hypot(box.position[:, 0], box.position[:, 1]) < R - box.radius
     part = Particles(box.position[inside].copy(), box.radius[inside], density, False, ndim=3)
+    part.position[:, 2] += h_c
     n = part.count
     m_mean = float(part.mass.mean())
     # force at the floor ~ phi rho g H pi r^2 ~ 1.2 (H/d) m g, three times that in force chains
     stiffness = 3.0 * 1.2 * min(fill_ratio, 1.2 * silo_ratio) * m_mean * g / (max_overlap_fraction * d)
     mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
     wall = ct.Wall("cylinder", point=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), radius=R, inside=True)
+    hopper = []
+    if hopper_angle is not None:
+        # no upper end: above the cylinder's junction the cone lies outside the cylinder, and an
+        # upper rim there would double the cylinder's contact
+        a = math.radians(hopper_angle)
+        hopper = [ct.Wall("cone", point=(0.0, 0.0, -0.5 * D0 / math.tan(a)), axis=(0.0, 0.0, 1.0), half_angle=a,
+                          z_min=0.5 * D0 / math.tan(a))]
     t_unit = math.sqrt(d / g)
-    fill = DEM(part, mat, walls=[wall, ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0))],
+    fill = DEM(part, mat, walls=[wall] + hopper + [ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0))],
                gravity=(0.0, 0.0, -g), drag=g / (2.0 * math.sqrt(g * d)))
     fill.dt = fill.contact_time / steps_per_contact
     per_unit = int(math.ceil(t_unit / fill.dt))
@@ -357,9 +375,9 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
             break
     surface = float(np.quantile(part.position[:, 2], 0.99))  # the settled fill height, held by the refill
     floor = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0), hole_radius=0.5 * D0)
-    dem = DEM(part, mat, walls=[wall, floor], gravity=(0.0, 0.0, -g), overlap_tolerance=0.25)
+    dem = DEM(part, mat, walls=[wall] + (hopper or [floor]), gravity=(0.0, 0.0, -g), overlap_tolerance=0.25)
     dem.dt = dem.contact_time / steps_per_contact
-    z_lo, z_hi = 0.4 * surface, 0.7 * surface
+    z_lo, z_hi = h_c + 0.4 * (surface - h_c), h_c + 0.7 * (surface - h_c)
     window_volume = math.pi * (0.5 * R) ** 2 * (z_hi - z_lo)
 
     def refill(pos, out):
@@ -376,7 +394,7 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
                      f"silo 3D D0/d={orifice_ratio:g}", "sphere", progress, min_window=min_window)
     t = res["t"]
     return {"orifice_ratio": float(orifice_ratio), "silo_ratio": silo_ratio, "fill_ratio": fill_ratio,
-            "diameter": d, "density": density, "rate": res["rate"], "rate_error": res["rate_error"],
+            "hopper_angle": hopper_angle, "hopper_height": h_c, "diameter": d, "density": density, "rate": res["rate"], "rate_error": res["rate_error"],
             "solid_fraction": res["solid_fraction"], "exits": res["exits"], "clogs": res["clogs"],
             "measured_time": float(t[-1]) if t.size else 0.0, "particles": n,
             "steps": int(settle_steps + dem.steps), "worst_overlap": float(dem.stats.worst_overlap)}
