@@ -379,6 +379,8 @@ def test_cone_wall_in_the_plane_is_a_hopper_for_polygons():
     mat = ct.ContactMaterial(model="linear", normal_stiffness=1e3)
     with pytest.raises(InputError, match="walls.kind"):
         DEM(p, mat, walls=[ct.Wall("cone", axis=(0.0, 0.0, 1.0), half_angle=a)])
+    with pytest.raises(InputError, match="walls.cone.z_min"):
+        ct.Wall("cone", axis=(0.0, 1.0, 0.0), half_angle=a, z_min=2.0, z_max=1.0).packed()
 
 
 def test_square_slides_and_sticks_in_a_hopper():

@@ -277,6 +277,8 @@ class Wall:
         elif self.kind == "cone":
             if not (0 < self.half_angle < math.pi / 2):
                 raise InputError("walls.cone.half_angle", f"{self.half_angle}", "0 < angle < pi/2 rad")
+            if not (0 <= self.z_min < self.z_max):
+                raise InputError("walls.cone.z_min", f"{self.z_min} (z_max {self.z_max})", "0 <= z_min < z_max")
             w[0] = CONE
             w[1:4] = self.point
             w[4:7] = unit(self.axis, "axis")
