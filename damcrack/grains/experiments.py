@@ -211,7 +211,7 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
     mean_area = math.pi / 4 * d**2 * (1 + polydispersity**2 / 12)
     # a hopper's V: its height, and the area it adds below the fill
     h_v = 0.0 if hopper_angle is None else 0.5 * (W - D0) / math.tan(math.radians(hopper_angle))
-    n = int(round(0.82 * (W * H + 0.5 * (W + D0) * h_v) / mean_area))
+    n = int(round((0.82 * W * H + 0.82 * 0.5 * (W + D0) * h_v) / mean_area))  # the flat silo's bits at h_v = 0
     diam = d * (1 + polydispersity * (rng.random(n) - 0.5))
     radius = 0.5 * diam
     r_max = float(radius.max())
