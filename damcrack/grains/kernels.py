@@ -33,11 +33,18 @@ def _muscl_flux(qmm, qm, qp, qpp, vel):
 @njit(parallel=True, cache=True)
 def momentum_terms(q, ux, uy, uz, c, lo, hi, h, advect, ndim, adv_out, lap_out):
     """For component ``c`` at padded indices lo <= (i, j, k) < hi: ``adv_out = div(u q)`` and
-    ``lap_out = Laplacian(q)`` (second-order, 7-point)."""
+    ``lap_out = Laplacian(q)`` (second-order, 7-point).
+
+    A cell's low face along the innermost running index is the previous cell's high face, with
+    the same arguments in the same order, so its flux is carried over instead of recomputed: z in
+    3D, y in 2D (one k). The same bits as computing both faces."""
     inv_h = 1.0 / h
     inv_h2 = 1.0 / (h * h)
+    one_k = hi[2] - lo[2] == 1
     for i in prange(lo[0], hi[0]):
+        carry_y = 0.0
         for j in range(lo[1], hi[1]):
+            carry_z = 0.0
             for k in range(lo[2], hi[2]):
                 q0 = q[i, j, k]
                 lap = (q[i + 1, j, k] + q[i - 1, j, k] + q[i, j + 1, k] + q[i, j - 1, k] - 4.0 * q0) * inv_h2
@@ -71,7 +78,11 @@ def momentum_terms(q, ux, uy, uz, c, lo, hi, h, advect, ndim, adv_out, lap_out):
                     alo = 0.5 * (uy[i, j, k - 1] + uy[i, j, k])
                     ahi = 0.5 * (uy[i, j + 1, k - 1] + uy[i, j + 1, k])
                 f_hi = _muscl_flux(q[i, j - 1, k], q0, q[i, j + 1, k], q[i, j + 2, k], ahi)
-                f_lo = _muscl_flux(q[i, j - 2, k], q[i, j - 1, k], q0, q[i, j + 1, k], alo)
+                if one_k and j > lo[1]:
+                    f_lo = carry_y
+                else:
+                    f_lo = _muscl_flux(q[i, j - 2, k], q[i, j - 1, k], q0, q[i, j + 1, k], alo)
+                carry_y = f_hi
                 adv += f_hi - f_lo
                 if ndim == 3:
                     if c == 2:
@@ -84,7 +95,11 @@ def momentum_terms(q, ux, uy, uz, c, lo, hi, h, advect, ndim, adv_out, lap_out):
                         alo = 0.5 * (uz[i, j - 1, k] + uz[i, j, k])
                         ahi = 0.5 * (uz[i, j - 1, k + 1] + uz[i, j, k + 1])
                     f_hi = _muscl_flux(q[i, j, k - 1], q0, q[i, j, k + 1], q[i, j, k + 2], ahi)
-                    f_lo = _muscl_flux(q[i, j, k - 2], q[i, j, k - 1], q0, q[i, j, k + 1], alo)
+                    if k > lo[2]:
+                        f_lo = carry_z
+                    else:
+                        f_lo = _muscl_flux(q[i, j, k - 2], q[i, j, k - 1], q0, q[i, j, k + 1], alo)
+                    carry_z = f_hi
                     adv += f_hi - f_lo
                 adv_out[i, j, k] = adv * inv_h
 
