@@ -39,14 +39,26 @@ def test_default_assessment_and_report(shared):
     assert again["verdict"] == sm["verdict"]
 
 
-@pytest.mark.parametrize("name,expected", [("assess_inadequate_filter", "progressive erosion"),
-                                           ("assess_well_filtered", "self-sealing")])
-def test_verdict_flips_on_examples(shared, name, expected):
-    out = shared / name
+@pytest.mark.parametrize("name,expected,days", [
+    ("assess_inadequate_filter", "progressive erosion", 5), ("assess_well_filtered", "self-sealing", 5),
+    # the examples as shipped (20 days of fines): the full suite
+    pytest.param("assess_inadequate_filter", "progressive erosion", None, marks=pytest.mark.slow),
+    pytest.param("assess_well_filtered", "self-sealing", None, marks=pytest.mark.slow)])
+def test_verdict_flips_on_examples(shared, name, expected, days):
+    """The verdict flips the right way on the examples; the quick suite runs them with 5 days of
+    fines instead of 20 (the same verdicts, 2026-12-17), next to a copy of their gradations."""
+    out = shared / f"{name}_{days}"
     cache = shared / "default" / ".cache"
     if cache.exists():  # the section is the default one: reuse its seepage steps
         shutil.copytree(cache, out / ".cache", dirs_exist_ok=True)
-    assert main(["assess", str(EX / f"{name}.toml"), "--out", str(out), "--json", str(shared / f"{name}.json"),
+    scenario = EX / f"{name}.toml"
+    if days is not None:
+        text = scenario.read_text()
+        assert text.count("duration_s = 1728000.0") == 1
+        scenario = shared / f"{name}_{days}d.toml"
+        scenario.write_text(text.replace("duration_s = 1728000.0", f"duration_s = {days * 86400.0}"))
+        shutil.copytree(EX / "gradations", shared / "gradations", dirs_exist_ok=True)
+    assert main(["assess", str(scenario), "--out", str(out), "--json", str(shared / f"{name}.json"),
                  "--quiet"]) == 0
     sm = json.loads((shared / f"{name}.json").read_text())
     assert sm["verdict"] == expected, sm["criteria"]
