@@ -354,7 +354,7 @@ def test_slotted_plane_wall_for_polygons():
 
 def test_cone_wall_in_the_plane_is_a_hopper_for_polygons():
     """A cone with its axis in the plane acts as its two sides: a square cut by one side overlaps
-    the solid behind that line only (a triangle of closed-form area), the sides mirror each other,
+    the solid behind that line only (an area in closed form), the sides mirror each other,
     a grain on the axis above a truncated V's orifice touches neither, and a cone along z is
     refused for polygons."""
     a = math.pi / 4
