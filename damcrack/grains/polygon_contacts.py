@@ -807,26 +807,25 @@ def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, wal
             cone = walls[w, 0] == ct.CONE
             for part in range(2 if slot or cone else 1):
                 k = 2 * (i * nw + w) + part
-                if slot:
-                    # a slot: the wall's two parts beside it, each a polygon contact of its own
+                if slot or cone:
+                    # a slot's two parts beside it, or a hopper's two sides: each a polygon contact
+                    # of its own, tried only where the centre is within reach of the part's line
                     s = 0.0
                     reach = radius[i] if nv[i] > 0 else inner[i]
-                    h = (pos[i, 0] - walls[w, 1]) * walls[w, 4] + (pos[i, 1] - walls[w, 2]) * walls[w, 5]
+                    side = 2 * part - 1
+                    if slot:
+                        h = (pos[i, 0] - walls[w, 1]) * walls[w, 4] + (pos[i, 1] - walls[w, 2]) * walls[w, 5]
+                    else:
+                        ex, ey, nwx, nwy, _ = _cone_line(walls, w, side)
+                        h = (pos[i, 0] - ex) * nwx + (pos[i, 1] - ey) * nwy
                     if h < reach:
-                        s, cx, cy, nx, ny, chord = _slot_piece(buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w,
-                                                               2 * part - 1, far)
+                        if slot:
+                            s, cx, cy, nx, ny, chord = _slot_piece(buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w,
+                                                                   side, far)
+                        else:
+                            s, cx, cy, nx, ny, chord = _cone_piece(buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w,
+                                                                   side, far)
                     if s > 0.0 and nv[i] == 0:  # a disk: the point on the line through its centre along n
-                        cx = pos[i, 0] - (reach - s / chord) * nx
-                        cy = pos[i, 1] - (reach - s / chord) * ny
-                elif cone:
-                    # a hopper in the plane: its two sides, each a polygon contact of its own
-                    s = 0.0
-                    reach = radius[i] if nv[i] > 0 else inner[i]
-                    ex, ey, nwx, nwy, _ = _cone_line(walls, w, 2 * part - 1)
-                    if (pos[i, 0] - ex) * nwx + (pos[i, 1] - ey) * nwy < reach:
-                        s, cx, cy, nx, ny, chord = _cone_piece(buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w,
-                                                               2 * part - 1, far)
-                    if s > 0.0 and nv[i] == 0:
                         cx = pos[i, 0] - (reach - s / chord) * nx
                         cy = pos[i, 1] - (reach - s / chord) * ny
                 elif walls[w, 0] == ct.CYLINDER:
