@@ -454,6 +454,9 @@ def _cmd_grains_silo(args) -> int:
     runs = []
     if args.three_d and args.shape != "disk":
         raise InputError("silo.shape", f"{args.shape} with --3d", "disk (spheres) for the 3D silo")
+    if args.three_d and args.hopper_walls != "cone":
+        raise InputError("silo.hopper_walls", f"{args.hopper_walls} with --3d", "cone for the 3D silo (segments are "
+                         "2D walls)")
     for ratio in args.orifice_ratio:
         if args.three_d:
             r = ex.silo_discharge_3d(ratio, silo_ratio=args.width_ratio, fill_ratio=args.fill_ratio,
@@ -464,7 +467,7 @@ def _cmd_grains_silo(args) -> int:
             r = ex.silo_discharge(ratio, width_ratio=args.width_ratio, fill_ratio=args.fill_ratio,
                                   diameter=args.diameter_m, friction=args.friction, target_exits=args.target_exits,
                                   seed=args.seed, progress=not args.quiet, wall_friction=args.wall_friction,
-                                  shape=args.shape, hopper_angle=args.hopper_angle)
+                                  shape=args.shape, hopper_angle=args.hopper_angle, hopper_walls=args.hopper_walls)
             unit, what = "kg/s per m depth", "disks" if args.shape == "disk" else "polygons"
         runs.append(r)
         if not args.quiet:
@@ -667,6 +670,9 @@ def build_parser() -> argparse.ArgumentParser:
                           "diameter) through a slotted floor")
     grs.add_argument("--hopper-angle", type=float, help="a hopper of this half-angle from the vertical [deg] instead "
                      "of the flat floor: a V in 2D (its walls take --wall-friction), a cone with --3d")
+    grs.add_argument("--hopper-walls", choices=("cone", "polyline"), default="cone",
+                     help="2D hopper: a cone wall in the plane, or its two sides as polylines of segment walls "
+                          "about 2 d long")
     grs.add_argument("--friction", type=float, default=0.5)
     grs.add_argument("--wall-friction", type=float, help="side-wall friction (default: --friction)")
     grs.add_argument("--target-exits", type=int, default=400, help="disks counted per orifice")

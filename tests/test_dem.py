@@ -98,6 +98,10 @@ def test_sliding_above_coulomb_limit():
      (0.7 / math.sqrt(2), (-1 / math.sqrt(2), 0, 1 / math.sqrt(2)))),
     (ct.Wall("triangle", vertices=((0, 0, 0), (4, 0, 0), (0, 4, 0))), (1.0, 1.0, 0.25), (0.25, (0, 0, 1))),
     (ct.Wall("triangle", vertices=((0, 0, 0), (4, 0, 0), (0, 4, 0))), (-0.3, -0.4, 0.0), (math.inf, (0, 0, 0))),
+    # a segment (2D): the grains on the left of (0, 0) -> (2, 0); beyond its end the distance is to the end
+    (ct.Wall("segment", vertices=((0, 0), (2, 0))), (1.0, 0.3, 0.0), (0.3, (0, 1, 0))),
+    (ct.Wall("segment", vertices=((0, 0), (2, 0))), (2.3, 0.4, 0.0), (0.5, (0.6, 0.8, 0))),
+    (ct.Wall("segment", vertices=((0, 0), (2, 0))), (1.0, -0.3, 0.0), (math.inf, (0, 0, 0))),
 ])
 def test_wall_gap_and_normal(wall, point, expect):
     gap, nx, ny, nz = ct.wall_gap(wall.packed()[None, :], 0, *point, 0.5)
@@ -107,6 +111,44 @@ def test_wall_gap_and_normal(wall, point, expect):
         return
     assert gap == pytest.approx(expect[0], rel=1e-12)
     assert np.allclose([nx, ny, nz], expect[1], atol=1e-12)
+
+
+@pytest.mark.parametrize("kind,x,contacts", [("triangles", 0.0, 1), ("triangles", 1e-3, 1), ("segments", 1e-3, 1),
+                                              ("segments", 0.4e-3, 1), ("valley", 0.0, 2)])
+def test_shared_mesh_edge_is_one_contact(kind, x, contacts):
+    # over a shared edge (diagonal) or end the sphere meets one wall: overlap m g / k, where two
+    # contacts (before 2026-12-17) halved it; a 90 deg valley keeps both sides
+    out = ex.resting_on_mesh_joint(kind, x)
+    assert out["overlap"] == pytest.approx(out["expected"], rel=1e-6)
+    assert out["wall_contacts"] == contacts
+
+
+def test_disk_crosses_polyline_joints_as_one_line():
+    out = ex.grain_across_polyline_joints("lone-disk", 0.0, duration=0.14)
+    assert out["x"] > -0.2e-3  # two joints crossed
+    assert out["height_range"] < 1e-6 * out["sink"]
+    assert out["speed_min"] == pytest.approx(0.01, rel=1e-9) and out["speed_max"] == pytest.approx(0.01, rel=1e-9)
+
+
+def test_segment_and_polyline_inputs_are_checked():
+    p3 = Particles(np.array([[0.0, 1e-3, 0.0]]), 5e-4, 2500.0, False)
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=1e3)
+    with pytest.raises(InputError, match="walls.kind"):
+        DEM(p3, mat, walls=ct.polyline_walls([(0, 0), (1, 0)]))  # segments are 2D walls
+    with pytest.raises(InputError, match="walls.polyline.points"):
+        ct.polyline_walls([(0, 0), (1, 0), (0, 0)])  # turns back on itself
+    with pytest.raises(InputError, match="walls.polyline.points"):
+        ct.polyline_walls([(0, 0), (0, 0)])
+    with pytest.raises(InputError, match="walls.segment.vertices"):
+        ct.Wall("segment", vertices=((0, 0), (0, 0))).packed()
+    p2 = Particles(np.array([[0.0, 1e-3, 0.0]]), 5e-4, 2500.0, False)
+    p2.ndim, p2.depth = 2, 1e-3
+    lone = ct.Wall("segment", vertices=((0, 0), (1, 0)), end_side=(0.0, -1.0))  # joined to nothing
+    with pytest.raises(InputError, match="walls.segment.end_side"):
+        DEM(p2, mat, walls=[lone])
+    closed = ct.polyline_walls([(0, 0), (1, 0), (1, 1), (0, 1)], closed=True)
+    packed = ct.link_segments(np.array([w.packed() for w in closed]))
+    assert packed[:, 12].tolist() == [1, 2, 3, 0] and packed[:, 13].tolist() == [3, 0, 1, 2]
 
 
 def test_orifice_plane_lets_grains_through():
@@ -309,13 +351,16 @@ def test_silo_with_a_hopper_through_the_cli(tmp_path):
 
     from damcrack.cli import main
 
-    for shape in ("polygon",):  # the disks' cone contact is the spheres' (wall_gap), run in 3D below
+    # the disks' cone contact is the spheres' (wall_gap), run in 3D below; the disks here meet the
+    # V's sides as polylines of segment walls
+    for shape, walls in (("polygon", "cone"), ("disk", "polyline")):
         out = tmp_path / shape
         assert main(["grains", "silo", "--orifice-ratio", "6", "--width-ratio", "16", "--fill-ratio", "10",
-                     "--hopper-angle", "30", "--shape", shape, "--target-exits", "30", "--out", str(out),
-                     "--quiet"]) == 0
+                     "--hopper-angle", "30", "--shape", shape, "--hopper-walls", walls, "--target-exits", "30",
+                     "--out", str(out), "--quiet"]) == 0
         run = json.loads((out / "silo.json").read_text())["runs"][0]
         assert run["rate"] > 0 and run["exits"] >= 30 and run["hopper_angle"] == 30.0
+        assert run["hopper_walls"] == walls
         assert run["hopper_height"] == pytest.approx(5e-3 / math.tan(math.radians(30)), rel=1e-12)
         assert run["worst_overlap"] < 0.3
     out = tmp_path / "3d"

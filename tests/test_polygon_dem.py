@@ -389,3 +389,41 @@ def test_square_slides_and_sticks_in_a_hopper():
     assert ex.polygon_sliding_in_hopper(0.8)["acceleration"] == pytest.approx(0.0, abs=1e-3)
     out = ex.polygon_resting_in_hopper(orifice_half_width=0.8e-3, duration=0.03)
     assert out["height"] < 0 and out["weight_ratio"] == 0.0  # through the orifice
+
+
+def test_polyline_hopper_matches_the_cone_wall():
+    # the V of 0.23 mm segments: the same resting height as the cone wall's V, and the same slide
+    cone = ex.polygon_resting_in_hopper(duration=0.1)
+    line = ex.polygon_resting_in_hopper(duration=0.1, walls="polyline")
+    assert line["height"] == pytest.approx(cone["height"], rel=1e-9)
+    assert line["weight_ratio"] == pytest.approx(1.0, rel=1e-6)
+    out = ex.polygon_sliding_in_hopper(0.0, walls="polyline")
+    assert out["acceleration"] == pytest.approx(0.5 * 9.81, rel=1e-9)
+
+
+@pytest.mark.parametrize("shape", ["square", "disk"])
+def test_grain_crosses_polyline_joints_as_one_line(shape):
+    out = ex.grain_across_polyline_joints(shape, 0.0, duration=0.14)
+    assert out["x"] > -0.2e-3 and out["wall_contacts"] == 1  # two joints crossed
+    assert out["height_range"] < 1e-6 * out["sink"]
+    assert out["speed_min"] == pytest.approx(0.01, rel=1e-9) and out["speed_max"] == pytest.approx(0.01, rel=1e-9)
+
+
+def test_segment_piece_geometry():
+    # a square of side 1 centred at (0.7, 0.4) on the segment (0, 0)-(2, 0), both ends free: the part
+    # below the line, 1 x 0.1, with the segment's normal; pressed past the free end at x = 2, the
+    # part over the segment with the normal perpendicular to the chord (1.7, 0)-(2, -0.1)
+    buf = np.zeros((pc.ROWS, 16))
+    wall = ct.Wall("segment", vertices=((0.0, 0.0), (2.0, 0.0))).packed()
+    xs = np.array([0.2, 1.2, 1.2, 0.2])
+    ys = np.array([-0.1, -0.1, 0.9, 0.9])
+    s, cx, cy, nx, ny, chord = pc.segment_wall_overlap(xs, ys, 4, 0.7, 0.4, 0.75, wall, 10.0, buf)
+    assert s == pytest.approx(0.1, rel=1e-12) and (nx, ny) == (0.0, 1.0)
+    assert cx == pytest.approx(0.7) and cy == pytest.approx(-0.05)
+    s, cx, cy, nx, ny, chord = pc.segment_wall_overlap(xs + 1.5, ys, 4, 2.2, 0.4, 0.75, wall, 10.0, buf)
+    assert s == pytest.approx(0.03, rel=1e-12)
+    assert (nx, ny) == pytest.approx((0.1 / math.sqrt(0.1), 0.3 / math.sqrt(0.1)), rel=1e-12)
+    # a convex bend: the sides meet sqrt(2) below the joint's level, and the piece stops half way
+    ridge = ct.polyline_walls([(-1.0, -1.0), (0.0, 0.0), (1.0, -1.0)])
+    packed = ct.link_segments(np.array([w.packed() for w in ridge]))
+    assert pc._segment_depth(packed, 0, 100.0) == pytest.approx(0.5 * math.sqrt(2), rel=1e-12)

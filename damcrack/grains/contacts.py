@@ -50,8 +50,8 @@ LINEAR, HERTZ, OVERLAP_VOLUME = 0, 1, 2
 MODELS = {"linear": LINEAR, "hertz": HERTZ, "overlap-volume": OVERLAP_VOLUME}
 
 # wall kinds
-PLANE, CYLINDER, CONE, TRIANGLE = 0, 1, 2, 3
-WALL_WIDTH = 12  # floats per wall in the packed parameter array
+PLANE, CYLINDER, CONE, TRIANGLE, SEGMENT = 0, 1, 2, 3, 4
+WALL_WIDTH = 14  # floats per wall in the packed parameter array
 
 # packed contact-parameter vector (one for particle-particle, one for particle-wall)
 P_MODEL, P_STIFF, P_SHEAR, P_ALPHA, P_MU, P_MUR, P_TDAMP, P_NDIM, P_DEPTH, P_TRATIO = range(10)
@@ -242,7 +242,13 @@ class Wall:
     ``radius``, ``inside``), "cone" (``point`` = apex, ``axis`` from the apex into the cone,
     ``half_angle`` [rad], the wall between axial distances ``z_min`` and ``z_max``, with rims at
     its ends; a cone with its axis in the plane is a 2D hopper's two sides), or
-    "triangle" (``vertices`` (3, 3), one-sided: contact from the side of the right-handed normal).
+    "triangle" (``vertices`` (3, 3), one-sided: contact from the side of the right-handed normal),
+    or, in a 2D set, "segment" (``vertices`` two points (x, y), one-sided: the grains on the left
+    of the first point to the second; ``start_side``/``end_side``: at an end joined to the next
+    segment of a polyline, the direction into the solid along the joint's bisector, None at a free
+    end; :func:`polyline_walls` sets them). Triangles of a mesh and segments of a polyline share
+    their edges and ends: a grain whose nearest point of one lies on an edge or end that another
+    wall in contact also holds is one contact, not two (:func:`wall_forces`).
     """
 
     kind: str
@@ -256,6 +262,8 @@ class Wall:
     z_max: float = math.inf
     hole_radius: float = 0.0
     vertices: tuple | None = None
+    start_side: tuple | None = None
+    end_side: tuple | None = None
     material: ContactMaterial | None = None
 
     def packed(self) -> np.ndarray:
@@ -291,8 +299,37 @@ class Wall:
                 raise InputError("walls.triangle.vertices", "degenerate triangle", "three non-collinear points")
             w[0] = TRIANGLE
             w[1:10] = v.ravel()
+        elif self.kind == "segment":
+            v = np.asarray(self.vertices, float)
+            if v.ndim != 2 or v.shape[0] != 2 or v.shape[1] not in (2, 3) or not np.isfinite(v).all():
+                raise InputError("walls.segment.vertices", f"{self.vertices!r}", "two finite points (x, y)")
+            t = v[1, :2] - v[0, :2]
+            length = float(np.hypot(*t))
+            if not length > 0:
+                raise InputError("walls.segment.vertices", "the two ends coincide", "two distinct points")
+            t /= length
+            normal = np.array([-t[1], t[0]])  # the grains' side: left of the first point to the second
+            w[0] = SEGMENT
+            w[1:3] = v[0, :2]
+            w[3:5] = v[1, :2]
+            w[5:7] = normal
+            flags = 0
+            for slot, side, bit, name in ((7, self.start_side, 1, "start_side"), (9, self.end_side, 2, "end_side")):
+                if side is None:
+                    w[slot:slot + 2] = -normal  # a free end: its side runs straight into the solid
+                    continue
+                d = np.asarray(side, float)[:2]
+                depth = float(-(d @ normal))  # how far into the solid one unit along the side goes
+                if not (np.isfinite(d).all() and depth > 1e-3 * float(np.hypot(*d))):
+                    raise InputError(f"walls.segment.{name}", f"{side!r}", "a direction into the solid side "
+                                     "(the joint turns the polyline by less than 179.9 degrees)")
+                w[slot:slot + 2] = d / depth  # scaled to unit depth along -normal
+                flags |= bit
+            w[11] = flags
+            w[12] = w[13] = -1.0  # the next and previous segments of its polyline: set by link_segments
         else:
-            raise InputError("walls.kind", f"unknown wall kind {self.kind!r}", "plane, cylinder, cone, triangle")
+            raise InputError("walls.kind", f"unknown wall kind {self.kind!r}",
+                             "plane, cylinder, cone, triangle, segment")
         return w
 
 
@@ -308,6 +345,67 @@ def mesh_walls(vertices, triangles, material=None) -> list[Wall]:
     """Triangle walls of a surface mesh (``vertices`` (nv, 3), ``triangles`` (nt, 3) indices)."""
     v = np.asarray(vertices, float)
     return [Wall("triangle", vertices=tuple(map(tuple, v[list(t)])), material=material) for t in np.asarray(triangles)]
+
+
+def polyline_walls(points, closed: bool = False, material=None) -> list[Wall]:
+    """Segment walls of a polyline in the plane (2D sets): ``points`` (m, 2) or (m, 3), the grains
+    on the left of the path (a closed container traced counter-clockwise holds them inside).
+    Each joint gets the bisector of its two segments' normals as the side the two share, so their
+    solid parts behind the line tile without gap or overlap; the two ends of an open polyline are
+    free (a grain can press their edges)."""
+    v = np.asarray(points, float)
+    if v.ndim != 2 or v.shape[0] < 2 or v.shape[1] not in (2, 3) or not np.isfinite(v).all():
+        raise InputError("walls.polyline.points", f"shape {v.shape}", "two or more finite points (x, y)")
+    v = v[:, :2]
+    m = v.shape[0]
+    count = m if closed else m - 1
+    if closed and m < 3:
+        raise InputError("walls.polyline.points", f"{m} points for a closed polyline", ">= 3 points")
+    ends = [(v[k], v[(k + 1) % m]) for k in range(count)]
+    normals = []
+    for k, (a, b) in enumerate(ends):
+        t = b - a
+        length = float(np.hypot(*t))
+        if not length > 0:
+            raise InputError("walls.polyline.points", f"points {k} and {(k + 1) % m} coincide", "distinct points")
+        normals.append(np.array([-t[1], t[0]]) / length)
+
+    def joint(k0, k1):  # the shared side at the joint of segment k0's end and k1's start
+        b = -(normals[k0] + normals[k1])
+        if not float(np.hypot(*b)) > 1e-3:
+            raise InputError("walls.polyline.points", f"the polyline turns back on itself at point {(k0 + 1) % m}",
+                             "a turn of less than 179.9 degrees at each joint")
+        return tuple(b)
+
+    walls = []
+    for k, (a, b) in enumerate(ends):
+        start = joint(k - 1, k) if (closed or k > 0) else None
+        end = joint(k, (k + 1) % count) if (closed or k < count - 1) else None
+        walls.append(Wall("segment", vertices=(tuple(a), tuple(b)), start_side=start, end_side=end, material=material))
+    return walls
+
+
+def link_segments(packed: np.ndarray) -> np.ndarray:
+    """Fill the next/previous columns (12, 13) of the packed segment walls: a joined end links
+    to the segment whose joined other end is the same point (a polyline from
+    :func:`polyline_walls`). A joined end with no such neighbour is refused."""
+    seg = np.flatnonzero(packed[:, 0] == SEGMENT)
+    for w in seg:
+        flags = int(packed[w, 11])
+        if flags & 2:
+            match = [v for v in seg if v != w and int(packed[v, 11]) & 1 and np.array_equal(packed[v, 1:3], packed[w, 3:5])]
+            if len(match) != 1:
+                raise InputError("walls.segment.end_side", f"segment {int(w)}'s end {tuple(packed[w, 3:5])} is joined "
+                                 f"but {len(match)} segments start there", "exactly one joined neighbour "
+                                 "(build polylines with polyline_walls)")
+            packed[w, 12] = match[0]
+            packed[match[0], 13] = w
+    for w in seg:
+        if int(packed[w, 11]) & 1 and packed[w, 13] < 0:
+            raise InputError("walls.segment.start_side", f"segment {int(w)}'s start {tuple(packed[w, 1:3])} is joined "
+                             "but no segment ends there", "exactly one joined neighbour (build polylines with "
+                             "polyline_walls)")
+    return packed
 
 
 # --- kernels -------------------------------------------------------------------------------
@@ -646,7 +744,8 @@ def pair_forces(pos, vel, omega, radius, inv_mass, start, nbr, hist, hrol, lengt
 
 @njit(cache=True)
 def _closest_on_triangle(px, py, pz, walls, w):
-    """Closest point of triangle (walls[w, 1:10]) to p (Ericson, Real-Time Collision Detection 5.1.5)."""
+    """Closest point of triangle (walls[w, 1:10]) to p (Ericson, Real-Time Collision Detection 5.1.5),
+    and whether it lies inside the face (not on an edge or a vertex)."""
     ax, ay, az = walls[w, 1], walls[w, 2], walls[w, 3]
     bx, by, bz = walls[w, 4], walls[w, 5], walls[w, 6]
     cx, cy, cz = walls[w, 7], walls[w, 8], walls[w, 9]
@@ -656,33 +755,56 @@ def _closest_on_triangle(px, py, pz, walls, w):
     d1 = abx * apx + aby * apy + abz * apz
     d2 = acx * apx + acy * apy + acz * apz
     if d1 <= 0 and d2 <= 0:
-        return ax, ay, az
+        return ax, ay, az, False
     bpx, bpy, bpz = px - bx, py - by, pz - bz
     d3 = abx * bpx + aby * bpy + abz * bpz
     d4 = acx * bpx + acy * bpy + acz * bpz
     if d3 >= 0 and d4 <= d3:
-        return bx, by, bz
+        return bx, by, bz, False
     vc = d1 * d4 - d3 * d2
     if vc <= 0 and d1 >= 0 and d3 <= 0:
         v = d1 / (d1 - d3)
-        return ax + v * abx, ay + v * aby, az + v * abz
+        return ax + v * abx, ay + v * aby, az + v * abz, False
     cpx, cpy, cpz = px - cx, py - cy, pz - cz
     d5 = abx * cpx + aby * cpy + abz * cpz
     d6 = acx * cpx + acy * cpy + acz * cpz
     if d6 >= 0 and d5 <= d6:
-        return cx, cy, cz
+        return cx, cy, cz, False
     vb = d5 * d2 - d1 * d6
     if vb <= 0 and d2 >= 0 and d6 <= 0:
         w_ = d2 / (d2 - d6)
-        return ax + w_ * acx, ay + w_ * acy, az + w_ * acz
+        return ax + w_ * acx, ay + w_ * acy, az + w_ * acz, False
     va = d3 * d6 - d5 * d4
     if va <= 0 and (d4 - d3) >= 0 and (d5 - d6) >= 0:
         w_ = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        return bx + w_ * (cx - bx), by + w_ * (cy - by), bz + w_ * (cz - bz)
+        return bx + w_ * (cx - bx), by + w_ * (cy - by), bz + w_ * (cz - bz), False
     denom = 1.0 / (va + vb + vc)
     v = vb * denom
     w_ = vc * denom
-    return ax + abx * v + acx * w_, ay + aby * v + acy * w_, az + abz * v + acz * w_
+    return ax + abx * v + acx * w_, ay + aby * v + acy * w_, az + abz * v + acz * w_, True
+
+
+@njit(cache=True)
+def _closest_on_segment(px, py, walls, w):
+    """Closest point of segment wall w (ends walls[w, 1:3] and walls[w, 3:5]) to (px, py), and
+    whether it lies strictly between the ends."""
+    ex, ey, fx, fy = walls[w, 1], walls[w, 2], walls[w, 3], walls[w, 4]
+    tx, ty = fx - ex, fy - ey
+    t = ((px - ex) * tx + (py - ey) * ty) / (tx * tx + ty * ty)
+    if t <= 0.0:
+        return ex, ey, 0.0, False
+    if t >= 1.0:
+        return fx, fy, 0.0, False
+    return ex + t * tx, ey + t * ty, 0.0, True
+
+
+@njit(cache=True)
+def mesh_closest(walls, w, px, py, pz):
+    """Closest point of a mesh wall (a triangle, or a 2D segment) to p, and whether it is inside
+    the face or segment (False: on an edge, a vertex or an end, which neighbours may share)."""
+    if int(walls[w, 0]) == SEGMENT:
+        return _closest_on_segment(px, py, walls, w)
+    return _closest_on_triangle(px, py, pz, walls, w)
 
 
 @njit(cache=True)
@@ -757,8 +879,15 @@ def wall_gap(walls, w, px, py, pz, r):
             return dd, qx / dd, qy / dd, qz / dd
         # normal into the cone: sin(a) u - cos(a) e_rho
         return gap, sa * ux - ca * rx / rho, sa * uy - ca * ry / rho, sa * uz - ca * rz / rho
+    if kind == SEGMENT:  # one-sided, in the plane
+        qx, qy, _, _ = _closest_on_segment(px, py, walls, w)
+        dx, dy = px - qx, py - qy
+        dd = math.sqrt(dx * dx + dy * dy)
+        if (px - walls[w, 1]) * walls[w, 5] + (py - walls[w, 2]) * walls[w, 6] < 0.0 or dd == 0.0:
+            return inf, 0.0, 0.0, 0.0
+        return dd, dx / dd, dy / dd, 0.0
     # triangle (one-sided)
-    qx, qy, qz = _closest_on_triangle(px, py, pz, walls, w)
+    qx, qy, qz, _ = _closest_on_triangle(px, py, pz, walls, w)
     dx, dy, dz = px - qx, py - qy, pz - qz
     dd = math.sqrt(dx * dx + dy * dy + dz * dz)
     e1x, e1y, e1z = walls[w, 4] - walls[w, 1], walls[w, 5] - walls[w, 2], walls[w, 6] - walls[w, 3]
@@ -769,6 +898,38 @@ def wall_gap(walls, w, px, py, pz, r):
     return dd, dx / dd, dy / dd, dz / dd
 
 
+@njit(cache=True)
+def _shared_contact(walls, w, gap, px, py, pz, r):
+    """Whether mesh wall w's contact with the particle at p (centre distance ``gap`` < r) is one
+    that another mesh wall makes already: w's nearest point q lies on an edge, a vertex or an end
+    of w, and a mesh wall v in contact that is nearer (or as near, with q inside its face or a
+    lower index) holds q too (within 1e-9 r). A sphere over the shared edge of a flat mesh then meets one triangle, not
+    two, and one beside the edge is not pushed by the neighbour's edge; in a valley or on a ridge
+    each face in contact still acts (a face contact, q inside w, is never dropped)."""
+    qx, qy, qz, inside = mesh_closest(walls, w, px, py, pz)
+    if inside:
+        return False
+    tol = 1e-9 * r
+    for v in range(walls.shape[0]):
+        kind = int(walls[v, 0])
+        if v == w or (kind != TRIANGLE and kind != SEGMENT):
+            continue
+        gv, _, _, _ = wall_gap(walls, v, px, py, pz, r)
+        if gv >= r:
+            continue
+        nearer = gv < gap - tol
+        if not nearer and gv <= gap + tol:
+            # as near: a face contact wins (beside a joint the end's distance exceeds the face's by
+            # less than the tolerance), else the lower index
+            _, _, _, face = mesh_closest(walls, v, px, py, pz)
+            nearer = face or v < w
+        if nearer:
+            ux, uy, uz, _ = mesh_closest(walls, v, qx, qy, qz)
+            if (ux - qx) * (ux - qx) + (uy - qy) * (uy - qy) + (uz - qz) * (uz - qz) <= tol * tol:
+                return True
+    return False
+
+
 @njit(cache=True, inline="always")
 def wall_forces(pos, vel, omega, radius, mass, fixed, walls, wprm, whist, wrol, dt, force, torque, energy):
     """Contacts of every free particle with every wall (walls at rest; ``wprm[w]`` the packed
@@ -777,6 +938,10 @@ def wall_forces(pos, vel, omega, radius, mass, fixed, walls, wprm, whist, wrol, 
     nw = walls.shape[0]
     contacts = 0
     worst = 0.0
+    meshes = 0  # triangles and segments: two or more may share an edge
+    for w in range(nw):
+        if walls[w, 0] == TRIANGLE or walls[w, 0] == SEGMENT:
+            meshes += 1
     for i in range(n):
         if fixed[i]:
             continue
@@ -784,6 +949,12 @@ def wall_forces(pos, vel, omega, radius, mass, fixed, walls, wprm, whist, wrol, 
             k = i * nw + w
             gap, nx, ny, nz = wall_gap(walls, w, pos[i, 0], pos[i, 1], pos[i, 2], radius[i])
             delta = radius[i] - gap
+            if (delta > 0.0 and meshes > 1 and (walls[w, 0] == TRIANGLE or walls[w, 0] == SEGMENT)
+                    and _shared_contact(walls, w, gap, pos[i, 0], pos[i, 1], pos[i, 2], radius[i])):
+                # the same contact as a neighbour's: that wall acts (with its lubrication), this one not
+                whist[k, 0] = whist[k, 1] = whist[k, 2] = 0.0
+                wrol[k, 0] = wrol[k, 1] = wrol[k, 2] = 0.0
+                continue
             if delta <= 0.0:
                 whist[k, 0] = whist[k, 1] = whist[k, 2] = 0.0
                 wrol[k, 0] = wrol[k, 1] = wrol[k, 2] = 0.0

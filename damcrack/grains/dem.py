@@ -267,7 +267,10 @@ class DEM:
         for w in self.walls:
             if w.material is not None:
                 w.material.validate("walls.material")
-        self.wall_array = np.array([w.packed() for w in self.walls]).reshape(-1, ct.WALL_WIDTH)
+            if w.kind == "segment" and p.ndim != 2:
+                raise InputError("walls.kind", "segment walls in a 3D set", "segments (polylines) in 2D sets; "
+                                 "triangles (mesh_walls) in 3D")
+        self.wall_array = ct.link_segments(np.array([w.packed() for w in self.walls]).reshape(-1, ct.WALL_WIDTH))
         depth = p.depth if self.ndim == 2 else 1.0
         self.prm = ct.pack_params(material, None, self.ndim, depth)
         self.wprm = np.array([ct.pack_params(material, w.material or material, self.ndim, depth)
@@ -536,8 +539,8 @@ class DEM:
 
 def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
     """What the polygon contact supports: area-based normal laws, sliding friction, plane walls
-    (a hole is a slot), cylinders along z (circles in the plane) and cones with the axis in the
-    plane (a hopper's two sides)."""
+    (a hole is a slot), cylinders along z (circles in the plane), cones with the axis in the
+    plane (a hopper's two sides) and segments (polylines)."""
     if material.model == "hertz":
         raise InputError("contacts.model", "Hertz has no meaning for the flat faces of polygons",
                          "linear or overlap-volume for polygons")
@@ -551,10 +554,10 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
         axis = np.asarray(w.axis, float)
         circle = w.kind == "cylinder" and axis[0] == 0 and axis[1] == 0 and axis[2] != 0
         hopper = w.kind == "cone" and axis[2] == 0
-        if not (plane or circle or hopper):
+        if not (plane or circle or hopper or w.kind == "segment"):
             raise InputError("walls.kind", f"{w.kind} (normal {tuple(w.normal)}, axis {tuple(w.axis)}) with polygons",
                              "plane walls with the normal in the x-y plane (a hole is a slot), cylinders along z, "
-                             "or cones with the axis in the x-y plane (a hopper), for polygons")
+                             "cones with the axis in the x-y plane (a hopper), or segments (polylines), for polygons")
         if w.material is not None and w.material.model == "hertz":
             raise InputError("walls.material.model", "hertz with polygons", "linear or overlap-volume")
 

@@ -159,13 +159,14 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
                    max_overlap_fraction: float = 0.02, transient: float = 15.0, window: float = 80.0,
                    target_exits: int = 400, g: float = 9.81, seed: int = 3, progress: bool = False,
                    wall_friction: float | None = None, shape: str = "disk",
-                   hopper_angle: float | None = None) -> dict:
+                   hopper_angle: float | None = None, hopper_walls: str = "cone") -> dict:
     """Discharge of a flat-bottomed 2D silo (disks, a slot orifice) at constant fill height.
 
     ``hopper_angle`` (degrees from the vertical, 5 to 85): a V hopper instead of the flat floor,
     a cone wall in the plane whose sides meet the orifice's edges at y = 0 and the side walls
     ((W - D0)/2) / tan(angle) higher; the fill height and the solid-fraction window are then
-    counted from the hopper's top.
+    counted from the hopper's top. ``hopper_walls="polyline"`` builds the two sides of segment
+    walls about 2 d long (``ct.polyline_walls``, free ends at the orifice) instead of the cone.
 
     ``shape = "polygon"``: irregular convex pentagons and hexagons instead of disks, each
     inscribed in the disk it replaces (vertices at random angles, 2 pi (j + u) / N with u in
@@ -250,8 +251,19 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
     hopper = []
     if hopper_angle is not None:
         a = math.radians(hopper_angle)
-        hopper = [ct.Wall("cone", point=(0.5 * W, -0.5 * D0 / math.tan(a), 0.0), axis=(0.0, 1.0, 0.0), half_angle=a,
-                          z_min=0.5 * D0 / math.tan(a), material=side_mat)]
+        if hopper_walls == "cone":
+            hopper = [ct.Wall("cone", point=(0.5 * W, -0.5 * D0 / math.tan(a), 0.0), axis=(0.0, 1.0, 0.0),
+                              half_angle=a, z_min=0.5 * D0 / math.tan(a), material=side_mat)]
+        elif hopper_walls == "polyline":
+            # each side from the orifice's edge to a diameter beyond the side wall (as the cone reaches on)
+            top = (0.5 * (W - D0) + d) / math.tan(a)
+            count = max(1, int(math.ceil(top / math.cos(a) / (2.0 * d))))
+            y = np.linspace(0.0, top, count + 1)
+            right = np.column_stack([0.5 * (W + D0) + y * math.tan(a), y])
+            left = (right * np.array([-1.0, 1.0]) + np.array([W, 0.0]))[::-1]  # downwards
+            hopper = ct.polyline_walls(left, material=side_mat) + ct.polyline_walls(right, material=side_mat)
+        else:
+            raise InputError("silo.hopper_walls", f"{hopper_walls!r}", "cone or polyline")
     t_unit = math.sqrt(d / g)
     fill = DEM(part, mat, walls=sides + hopper + [floor_closed], gravity=(0.0, -g, 0.0),
                drag=g / (2.0 * math.sqrt(g * d)))
@@ -290,7 +302,7 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
                      f"silo D0/d={orifice_ratio:g}", shape, progress)
     t, m = res["t"], res["m"]
     return {"orifice_ratio": float(orifice_ratio), "width_ratio": width_ratio, "fill_ratio": fill_ratio,
-            "hopper_angle": hopper_angle, "hopper_height": h_v,
+            "hopper_angle": hopper_angle, "hopper_height": h_v, "hopper_walls": hopper_walls if hopper_angle is not None else None,
             "diameter": d, "density": density, "rate": res["rate"], "rate_error": res["rate_error"],
             "solid_fraction": res["solid_fraction"], "exits": res["exits"], "clogs": res["clogs"],
             "measured_time": float(t[-1]) if t.size else 0.0, "particles": n,
@@ -1168,6 +1180,30 @@ def _hopper(half_angle: float, orifice_half_width: float = 0.0) -> ct.Wall:
                    z_min=orifice_half_width / math.tan(half_angle))
 
 
+def _hopper_polyline(half_angle: float, orifice_half_width: float = 0.0, segment: float = 0.23e-3,
+                     height: float = 12e-3) -> list:
+    """The V hopper of :func:`_hopper` built of segment walls (``ct.polyline_walls``) of about
+    ``segment`` along each side, up to ``height`` above the apex: one polyline through the apex
+    (a corner, its two sides two contacts), or with an orifice two, each with a free lower end."""
+    ta = math.tan(half_angle)
+    z0 = orifice_half_width / ta
+    count = max(1, int(math.ceil((height - z0) * math.sqrt(1.0 + ta * ta) / segment)))
+    z = np.linspace(height, z0, count + 1)
+    left = np.column_stack([-z * ta, z])  # downwards: the grains on the left of the path
+    right = left[::-1] * np.array([-1.0, 1.0])
+    if z0 == 0.0:
+        return ct.polyline_walls(np.vstack([left, right[1:]]))
+    return ct.polyline_walls(left) + ct.polyline_walls(right)
+
+
+def _hopper_walls(kind: str, half_angle: float, orifice_half_width: float = 0.0) -> list:
+    if kind == "cone":
+        return [_hopper(half_angle, orifice_half_width)]
+    if kind == "polyline":
+        return _hopper_polyline(half_angle, orifice_half_width)
+    raise InputError("walls", f"{kind!r}", "cone or polyline")
+
+
 def _hopper_support(dem: DEM, i: int, wall: ct.Wall, stiffness: float, g: float) -> float:
     """Vertical force the hopper's two sides carry on grain i (k S/L along each side's normal,
     at the end of the run) / m g."""
@@ -1193,7 +1229,7 @@ def _hopper_support(dem: DEM, i: int, wall: ct.Wall, stiffness: float, g: float)
 
 def polygon_sliding_in_hopper(friction: float, half_angle: float = math.pi / 3, side: float = 1e-3,
                               stiffness: float = 1.0e3, restitution: float = 0.3, settle: float = 0.01,
-                              window: float = 0.01) -> dict:
+                              window: float = 0.01, walls: str = "cone") -> dict:
     """A square of ``side`` lying flat on one side of a V hopper in the plane (a cone wall with its
     axis up, :func:`_hopper`), released at rest 5 mm up the axis: on that side, inclined at
     90 deg - ``half_angle`` to the horizontal, it slides down with a = g (cos a - mu sin a), or
@@ -1203,9 +1239,10 @@ def polygon_sliding_in_hopper(friction: float, half_angle: float = math.pi / 3, 
     vibration has died out), the distance travelled along the side over ``window`` s is fitted by
     a quadratic. Returns the fitted acceleration along the side [m/s^2] (down positive), the
     prediction, the spin [rad/s], the normal force / (m g sin a) and the distance to the side's
-    line at the end (negative: overlapping)."""
+    line at the end (negative: overlapping). ``walls="polyline"``: the hopper's sides as segments
+    of 0.23 mm (:func:`_hopper_polyline`), so the square slides across their joints."""
     g = 9.81
-    wall = _hopper(half_angle)
+    hopper = _hopper_walls(walls, half_angle)
     sa, ca = math.sin(half_angle), math.cos(half_angle)
     # the side x < 0 (side -1 of the cone: e = (-1, 0) for the axis +y), its direction up the
     # side (-sin a, cos a) and its normal towards the grains (cos a, sin a)
@@ -1223,7 +1260,7 @@ def polygon_sliding_in_hopper(friction: float, half_angle: float = math.pi / 3, 
                            angle=half_angle - math.pi / 2)
     p.ndim = 2
     p.depth = side
-    dem = DEM(p, mat, walls=[wall], gravity=(0.0, -g, 0.0))
+    dem = DEM(p, mat, walls=hopper, gravity=(0.0, -g, 0.0))
     dem.run(settle)
     times, along = [], []
     t_end = settle + window
@@ -1240,7 +1277,7 @@ def polygon_sliding_in_hopper(friction: float, half_angle: float = math.pi / 3, 
 
 def polygon_resting_in_hopper(disk: bool = False, orifice_half_width: float = 0.0, half_angle: float = math.pi / 4,
                               side: float = 1e-3, stiffness: float = 1.0e3, friction: float = 0.0,
-                              restitution: float = 0.3, duration: float = 0.3) -> dict:
+                              restitution: float = 0.3, duration: float = 0.3, walls: str = "cone") -> dict:
     """A square of ``side`` turned to sit with two faces on the sides of a V hopper of half-angle
     pi/4 (``half_angle``), or with ``disk`` a disk of diameter ``side`` in a mixed set, dropped on
     the axis from 1 um above its resting place; ``orifice_half_width`` > 0 truncates the hopper.
@@ -1248,9 +1285,11 @@ def polygon_resting_in_hopper(disk: bool = False, orifice_half_width: float = 0.
     normal forces alone carry the weight (with friction the springs of the settling keep part of
     it: a wedge is statically indeterminate). Returns the vertical force the two sides' normal
     forces carry / m g, the centre's height [m], the sideways drift [m], the speed [m/s], the spin
-    [rad/s] and the run's time [s]."""
+    [rad/s] and the run's time [s]. ``walls="polyline"``: the sides as segments
+    (:func:`_hopper_polyline`); the vertical force is then the walls' total contact force of the
+    last step (no friction: the normal forces, less a damping that has died out)."""
     g = 9.81
-    wall = _hopper(half_angle, orifice_half_width)
+    hopper = _hopper_walls(walls, half_angle, orifice_half_width)
     half = 0.5 * side
     # resting height on the axis: the centre half a side (a radius) from each side's line
     rest = half / math.sin(half_angle)
@@ -1266,8 +1305,99 @@ def polygon_resting_in_hopper(disk: bool = False, orifice_half_width: float = 0.
         p.depth = side
         i = 0
     mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
-    dem = DEM(p, mat, walls=[wall], gravity=(0.0, -g, 0.0))
+    dem = DEM(p, mat, walls=hopper, gravity=(0.0, -g, 0.0))
     dem.run(duration)
-    return {"weight_ratio": _hopper_support(dem, i, wall, stiffness, g), "height": float(p.position[i, 1]),
+    if walls == "cone":
+        carried = _hopper_support(dem, i, hopper[0], stiffness, g)
+    else:
+        carried = float(dem.force[i, 1]) / (dem.mass[i] * g)
+    return {"weight_ratio": carried, "height": float(p.position[i, 1]),
             "rest_height": rest, "start_height": start, "drift": abs(float(p.position[i, 0])),
             "speed": float(np.abs(p.velocity[i]).max()), "spin": abs(float(p.omega[i, 2])), "time": float(dem.time)}
+
+
+def grain_across_polyline_joints(shape: str = "square", friction: float = 0.0, speed: float = 0.01,
+                                 side: float = 1e-3, stiffness: float = 1.0e3, restitution: float = 0.3,
+                                 settle: float = 0.02, duration: float = 0.25) -> dict:
+    """A grain on a straight floor built of five segment walls of uneven length (joints at -1.3,
+    -0.2, 0.55 and 1.5 mm), launched along it at ``speed`` from x = -1.5 mm: a 1 mm ``square``
+    (polygon set), a 1 mm ``disk`` in a polygon set (with a fixed square far above), or a
+    ``lone-disk`` (a disk-only 2D set: the sphere contact, with the mesh's shared ends). Across
+    the joints the floor must act as one line: the grain neither bumps nor slows without
+    friction; with it, a disk rolls at 2/3 of its launch speed (a uniform disk, I = m r^2/2) and a
+    square stops. After ``settle`` s, returns the grain's height range [m] and speed range [m/s]
+    over ``duration`` s (sampled every 1 ms), its static sink m g / k [m] and its final x [m],
+    speed [m/s] and spin [rad/s]."""
+    g = 9.81
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    walls = ct.polyline_walls([(-3e-3, 0.0), (-1.3e-3, 0.0), (-0.2e-3, 0.0), (0.55e-3, 0.0), (1.5e-3, 0.0),
+                               (8e-3, 0.0)])
+    half = 0.5 * side
+    if shape == "square":
+        m = GLASS["density"] * side ** 3
+        p = Particles.polygons([[-1.5e-3, half - m * g / stiffness, 0.0]], regular_polygon(4, side / math.sqrt(2)),
+                               GLASS["density"])
+        p.ndim, p.depth, i = 2, side, 0
+    elif shape == "disk":
+        p = squares_and_disks([[0.0, 0.01, 0.0]], [[-1.5e-3, half, 0.0]], side=side, radius=half, fixed_squares=True)
+        i = 1
+    elif shape == "lone-disk":
+        m = GLASS["density"] * math.pi * half * half * side
+        p = Particles([[-1.5e-3, half - m * g / stiffness, 0.0]], half, GLASS["density"], False)
+        p.ndim, p.depth, i = 2, side, 0
+    else:
+        raise InputError("shape", f"{shape!r}", "square, disk or lone-disk")
+    p.velocity[i, 0] = speed
+    dem = DEM(p, mat, walls=walls, gravity=(0.0, -g, 0.0))
+    dem.run(settle)
+    heights, speeds = [], []
+    for _ in range(int(round(duration / 1e-3))):
+        dem.run(1e-3)
+        heights.append(float(p.position[i, 1]))
+        speeds.append(float(p.velocity[i, 0]))
+    return {"height_range": max(heights) - min(heights), "speed_min": min(speeds), "speed_max": max(speeds),
+            "sink": float(dem.mass[i] * g / stiffness), "height": heights[-1], "x": float(p.position[i, 0]),
+            "speed": speeds[-1], "spin": float(p.omega[i, 2]), "wall_contacts": int(dem.stats.wall_contacts)}
+
+
+def resting_on_mesh_joint(kind: str = "triangles", x: float = 0.0, radius: float = 0.5e-3,
+                          stiffness: float = 1.0e3, duration: float = 0.2) -> dict:
+    """A sphere on a flat square floor of two triangles, placed over their shared diagonal at (x,
+    x) (``kind="triangles"``), or a disk (a disk-only 2D set) at x on a straight floor of three
+    segments with joints at -1 and 1 mm (``"segments"``), or in a 90 deg valley of two segments
+    (``"valley"``, x ignored), dropped from rest at its resting height: the shared edge or end is
+    one contact, so the overlap at rest is m g / k (two contacts would halve it); in the valley
+    each side carries m g / (2 cos 45 deg). Returns the overlap [m], the closed form [m] and the
+    wall contacts of the last step."""
+    g = 9.81
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=0.3, friction=0.0)
+    if kind == "triangles":
+        floor = ct.mesh_walls([(-5e-3, -5e-3, 0.0), (5e-3, -5e-3, 0.0), (5e-3, 5e-3, 0.0), (-5e-3, 5e-3, 0.0)],
+                              [(0, 1, 2), (0, 2, 3)])
+        p = Particles([[x, x, radius]], radius, GLASS["density"], False)
+        gravity = (0.0, 0.0, -g)
+    else:
+        if kind == "segments":
+            floor = ct.polyline_walls([(-4e-3, 0.0), (-1e-3, 0.0), (1e-3, 0.0), (4e-3, 0.0)])
+            start = [x, radius, 0.0]
+        elif kind == "valley":
+            floor = ct.polyline_walls([(-4e-3, 4e-3), (0.0, 0.0), (4e-3, 4e-3)])
+            start = [0.0, radius * math.sqrt(2.0), 0.0]
+        else:
+            raise InputError("kind", f"{kind!r}", "triangles, segments or valley")
+        p = Particles([start], radius, GLASS["density"], False)
+        p.ndim, p.depth = 2, 2 * radius
+        gravity = (0.0, -g, 0.0)
+    dem = DEM(p, mat, walls=floor, gravity=gravity)
+    dem.run(duration)
+    axis = 2 if kind == "triangles" else 1
+    weight = float(dem.mass[0]) * g
+    if kind == "valley":
+        # each side's overlap r - (distance to its line): the centre at height y on the axis is y sin 45 from each
+        overlap = radius - float(p.position[0, 1]) * math.sin(math.pi / 4)
+        expected = weight / (2 * stiffness * math.cos(math.pi / 4))
+    else:
+        overlap = radius - float(p.position[0, axis])
+        expected = weight / stiffness
+    return {"overlap": overlap, "expected": expected, "wall_contacts": int(dem.stats.wall_contacts),
+            "drift": float(abs(p.position[0, 0] - (x if kind != "valley" else 0.0)))}

@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from . import contacts as ct
@@ -527,6 +528,15 @@ def _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, ccw, bcx, bc
         P[2, 1], P[3, 1] = fx - far * nwx, fy - far * nwy
         P[2, 2], P[3, 2] = ex - far * nwx, ey - far * nwy
         P[2, 3], P[3, 3] = ex, ey
+    return _quad_overlap(P, n, px, py, radius, bcx, bcy, br, rdx, rdy)
+
+
+@njit(cache=True)
+def _quad_overlap(P, n, px, py, radius, bcx, bcy, br, rdx, rdy):
+    """The overlap of the polygon in rows 0-1 (n vertices; n = 0: a disk of ``radius`` at (px,
+    py)) with the counter-clockwise quadrilateral in rows 2-3: (S, cx, cy, nx, ny, L), the normal
+    perpendicular to the chord on the side of (rdx, rdy); (bcx, bcy, br) a circle holding the
+    quadrilateral."""
     if n == 0:
         s, cx, cy, nx, ny, chord, _ = _circle_polygon(P, 2, 4, px, py, radius, rdx, rdy)
         return s, cx, cy, nx, ny, chord
@@ -586,6 +596,132 @@ def _cone_piece(P, n, px, py, radius, walls, w, side, far):
     ccw = (fx - ex) * nwy - (fy - ey) * nwx > 0.0
     reach = length * math.sqrt(1.0 + ta * ta) + far
     return _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, ccw, ex, ey, 2.0 * reach, nwx, nwy)
+
+
+@njit(cache=True)
+def _segment_depth(walls, w, far):
+    """How deep the solid part behind segment wall w reaches: ``far``, or where its two sides
+    converge (the joints of a convex bend) half the depth at which they meet, so that the part
+    stays a convex quadrilateral."""
+    tx, ty = walls[w, 3] - walls[w, 1], walls[w, 4] - walls[w, 2]
+    length = math.sqrt(tx * tx + ty * ty)
+    converge = ((walls[w, 7] - walls[w, 9]) * tx + (walls[w, 8] - walls[w, 10]) * ty) / length
+    if converge > 0.0:
+        return min(far, 0.5 * length / converge)
+    return far
+
+
+@njit(cache=True)
+def _line_interval(P, n, px, py, radius, ex, ey, tx, ty, nwx, nwy):
+    """Where the grain (rows 0-1, n vertices; n = 0: a disk of ``radius`` at (px, py)) crosses
+    the line through E = (ex, ey) with unit direction t and normal n_w: (lo, hi) along t from E,
+    or (inf, -inf) if it does not reach the line."""
+    if n == 0:
+        h = (px - ex) * nwx + (py - ey) * nwy
+        if abs(h) >= radius:
+            return math.inf, -math.inf
+        half = math.sqrt(radius * radius - h * h)
+        mid = (px - ex) * tx + (py - ey) * ty
+        return mid - half, mid + half
+    lo, hi = math.inf, -math.inf
+    prev = (P[0, n - 1] - ex) * nwx + (P[1, n - 1] - ey) * nwy
+    for q in range(n):
+        cur = (P[0, q] - ex) * nwx + (P[1, q] - ey) * nwy
+        if (prev < 0.0) != (cur < 0.0) and prev != cur:
+            k = q - 1 if q > 0 else n - 1
+            f = prev / (prev - cur)
+            u = (P[0, k] + f * (P[0, q] - P[0, k]) - ex) * tx + (P[1, k] + f * (P[1, q] - P[1, k]) - ey) * ty
+            lo = min(lo, u)
+            hi = max(hi, u)
+        prev = cur
+    return lo, hi
+
+
+@njit(cache=True)
+def _segment_piece(P, n, px, py, radius, walls, w, far):
+    """A segment wall's solid part (a polyline's piece): the convex quadrilateral E, E + D s_E,
+    F + D s_F, F behind the segment from E to F, with s_E, s_F its sides (a joint's bisector, or
+    straight into the solid at a free end; unit depth) and D = :func:`_segment_depth`, against
+    the polygon in rows 0-1 (n vertices; n = 0: a disk of ``radius`` at (px, py)): (S, cx, cy,
+    nx, ny, L, L_overlap). The normal is the segment's and L the length of the grain's chord on
+    the segment's line within the segment, so the pieces of a straight polyline add up to the one
+    line (the chord of the overlap polygon would not: where the grain straddles a joint it runs
+    down to the shared side, or across the side twice where a corner pokes past it); L_overlap
+    is that overlap chord. Where the grain reaches past a free end it presses that edge: the
+    normal is then perpendicular to the overlap chord and L = L_overlap, as at a slot's edge."""
+    ex, ey, fx, fy = walls[w, 1], walls[w, 2], walls[w, 3], walls[w, 4]
+    nwx, nwy = walls[w, 5], walls[w, 6]
+    depth = _segment_depth(walls, w, far)
+    P[2, 0], P[3, 0] = ex, ey
+    P[2, 1], P[3, 1] = ex + depth * walls[w, 7], ey + depth * walls[w, 8]
+    P[2, 2], P[3, 2] = fx + depth * walls[w, 9], fy + depth * walls[w, 10]
+    P[2, 3], P[3, 3] = fx, fy
+    tx, ty = fx - ex, fy - ey
+    length = math.sqrt(tx * tx + ty * ty)
+    reach = 0.5 * length + depth * (math.sqrt(walls[w, 7] ** 2 + walls[w, 8] ** 2)
+                                    + math.sqrt(walls[w, 9] ** 2 + walls[w, 10] ** 2))
+    s, cx, cy, nx, ny, chord = _quad_overlap(P, n, px, py, radius, 0.5 * (ex + fx), 0.5 * (ey + fy), reach, nwx,
+                                             nwy)
+    along = chord
+    if s > 0.0:
+        tx /= length
+        ty /= length
+        if n == 0:
+            mid = (px - ex) * tx + (py - ey) * ty
+            lo, hi = mid - radius, mid + radius
+        else:
+            lo, hi = math.inf, -math.inf
+            for q in range(n):
+                a = (P[0, q] - ex) * tx + (P[1, q] - ey) * ty
+                lo = min(lo, a)
+                hi = max(hi, a)
+        flags = int(walls[w, 11])
+        pressed = ((flags & 1) == 0 and lo < 0.0) or ((flags & 2) == 0 and hi > length)
+        if not pressed:
+            u0, u1 = _line_interval(P, n, px, py, radius, ex, ey, tx, ty, nwx, nwy)
+            along = max(0.0, min(u1, length) - max(u0, 0.0))
+            nx, ny = nwx, nwy
+    return s, cx, cy, nx, ny, along, chord
+
+
+@njit(cache=True)
+def _meets_side(P, n, px, py, radius, jx, jy, dx, dy, depth):
+    """Whether the grain (rows 0-1, n vertices; n = 0: a disk) meets the joint's side, the
+    segment from J = (jx, jy) to J + depth (dx, dy): then its overlaps with the two pieces either
+    side are one contact."""
+    ax, ay = depth * dx, depth * dy
+    if n == 0:
+        t = ((px - jx) * ax + (py - jy) * ay) / (ax * ax + ay * ay)
+        t = min(max(t, 0.0), 1.0)
+        qx, qy = jx + t * ax - px, jy + t * ay - py
+        return qx * qx + qy * qy < radius * radius
+    lo, hi = math.inf, -math.inf  # the polygon's chord on the side's line, as fractions of it
+    prev = ax * (P[1, n - 1] - jy) - ay * (P[0, n - 1] - jx)
+    for q in range(n):
+        cur = ax * (P[1, q] - jy) - ay * (P[0, q] - jx)
+        if (prev < 0.0) != (cur < 0.0) and prev != cur:
+            k = q - 1 if q > 0 else n - 1
+            f = prev / (prev - cur)
+            x = P[0, k] + f * (P[0, q] - P[0, k])
+            y = P[1, k] + f * (P[1, q] - P[1, k])
+            t = ((x - jx) * ax + (y - jy) * ay) / (ax * ax + ay * ay)
+            lo = min(lo, t)
+            hi = max(hi, t)
+        prev = cur
+    return hi >= 0.0 and lo <= 1.0
+
+
+@njit(cache=True)
+def segment_wall_overlap(px, py, n, cx0, cy0, radius, wall, far, buf):
+    """:func:`_segment_piece` for the convex counter-clockwise polygon (px, py)[:n] with centroid
+    (cx0, cy0) and circumscribed ``radius`` (n = 0: a disk of ``radius`` at (cx0, cy0)) and the
+    packed segment wall ``wall`` (one row). ``buf``: scratch (ROWS, >= n + 5)."""
+    for k in range(n):
+        buf[0, k] = px[k]
+        buf[1, k] = py[k]
+    walls = wall.reshape(1, -1)
+    s, cx, cy, nx, ny, chord, _ = _segment_piece(buf, n, cx0, cy0, radius, walls, 0, far)
+    return s, cx, cy, nx, ny, chord
 
 
 @njit(cache=True)
@@ -778,6 +914,145 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
     return contacts, worst
 
 
+MERGE_TURN = math.radians(30.0)  # a concave joint turning more than this is a corner: two contacts
+
+
+@njit(cache=True)
+def _merges(walls, w, nxt):
+    """Whether a grain over the joint of segment w and the next one ``nxt`` makes one contact with
+    both: at a straight or convex joint (a ridge; the grain presses its edge), and at a concave one
+    (a valley, the path turning towards the grains) of less than ``MERGE_TURN``. A sharper valley
+    is a corner, each side its own contact (a grain in a V hopper's apex rests on two faces)."""
+    t1x, t1y = walls[w, 3] - walls[w, 1], walls[w, 4] - walls[w, 2]
+    t2x, t2y = walls[nxt, 3] - walls[nxt, 1], walls[nxt, 4] - walls[nxt, 2]
+    cross = t1x * t2y - t1y * t2x
+    return cross <= 0.0 or math.atan2(cross, t1x * t2x + t1y * t2y) < MERGE_TURN
+
+
+@njit(cache=True)
+def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, whist, dt, force, torque, energy, buf,
+                      far, seg):
+    """Grain i against the segment walls (polylines), vertices in rows 0-1 of ``buf``. Each
+    segment's piece (:func:`_segment_piece`) is found; pieces of neighbouring segments that the
+    grain joins across their shared side (:func:`_meets_side`), at a joint that is not a corner
+    (:func:`_merges`), are one contact: the areas and
+    chords add, the normal is the area-weighted mean of the pieces' normals, the point the
+    area-weighted centroid. So a grain across a joint of a straight polyline feels one line (the
+    mean-depth law is not additive: two pieces of depth delta alone would push 2 k delta), and a
+    grain in a valley touching both sides apart feels two contacts. The history row of a contact
+    is its first segment's (part 0); when the contact's first segment changes (a grain sliding
+    over a joint) the slip moves with it, from a member's row or an out-of-contact neighbour's.
+    Returns (contacts, largest mean depth / inner radius)."""
+    nw = walls.shape[0]
+    nvi = nv[i]
+    reach = radius[i] if nvi > 0 else inner[i]
+    px, py = pos[i, 0], pos[i, 1]
+    for w in range(nw):
+        seg[w, 0] = 0.0
+        seg[w, 6] = 0.0  # joined to the next segment's piece
+        seg[w, 7] = 0.0  # 1: taken into a contact, 2: a contact's first segment
+        if walls[w, 0] != ct.SEGMENT:
+            continue
+        ex, ey = walls[w, 1], walls[w, 2]
+        tx, ty = walls[w, 3] - ex, walls[w, 4] - ey
+        length = math.sqrt(tx * tx + ty * ty)
+        along = ((px - ex) * tx + (py - ey) * ty) / length
+        h = (px - ex) * walls[w, 5] + (py - ey) * walls[w, 6]
+        if h < reach and along > -reach and along < length + reach:
+            s, cx, cy, nx, ny, chord, overlap_chord = _segment_piece(buf, nvi, px, py, reach, walls, w, far)
+            if s > 0.0:
+                seg[w, 0], seg[w, 1], seg[w, 2], seg[w, 3], seg[w, 4], seg[w, 5] = s, cx, cy, nx, ny, chord
+                seg[w, 8] = overlap_chord
+    for w in range(nw):
+        nxt = int(walls[w, 12]) if walls[w, 0] == ct.SEGMENT else -1
+        if seg[w, 0] > 0.0 and nxt >= 0 and seg[nxt, 0] > 0.0 and _merges(walls, w, nxt):
+            if _meets_side(buf, nvi, px, py, reach, walls[w, 3], walls[w, 4], walls[w, 9], walls[w, 10],
+                           _segment_depth(walls, w, far)):
+                seg[w, 6] = 1.0  # joined to the next
+    contacts = 0
+    worst = 0.0
+    base = 2 * i * nw
+    for w in range(nw):
+        if seg[w, 0] <= 0.0 or seg[w, 7] > 0.0:
+            continue
+        # the contact's first segment: back along joined neighbours (a full ring stops where it began)
+        first = w
+        for _ in range(nw):
+            prv = int(walls[first, 13])
+            if prv < 0 or prv == w or seg[prv, 0] <= 0.0 or seg[prv, 6] != 1.0:
+                break
+            first = prv
+        s = cx = cy = snx = sny = chord = overlap_chord = 0.0
+        last = first
+        member = first
+        for _ in range(nw):
+            a = seg[member, 0]
+            s += a
+            cx += a * seg[member, 1]
+            cy += a * seg[member, 2]
+            snx += a * seg[member, 3]
+            sny += a * seg[member, 4]
+            chord += seg[member, 5]
+            overlap_chord += seg[member, 8]
+            joined = seg[member, 6] == 1.0
+            seg[member, 7] = 1.0
+            last = member
+            nxt = int(walls[member, 12])
+            if not joined or nxt == first:
+                break
+            member = nxt
+        seg[first, 7] = 2.0
+        # the slip history: the first row holding one among the members, then the free neighbours
+        k = base + 2 * first
+        if whist[k, 0] == 0.0 and whist[k, 1] == 0.0 and whist[k, 2] == 0.0:
+            member = first
+            found = -1
+            for _ in range(nw):
+                kk = base + 2 * member
+                if whist[kk, 0] != 0.0 or whist[kk, 1] != 0.0 or whist[kk, 2] != 0.0:
+                    found = kk
+                    break
+                if member == last:
+                    break
+                member = int(walls[member, 12])
+            if found < 0:
+                for nb in (int(walls[first, 13]), int(walls[last, 12])):
+                    if nb >= 0 and seg[nb, 0] <= 0.0:
+                        kk = base + 2 * nb
+                        if whist[kk, 0] != 0.0 or whist[kk, 1] != 0.0 or whist[kk, 2] != 0.0:
+                            found = kk
+                            break
+            if found >= 0:
+                whist[k, 0], whist[k, 1], whist[k, 2] = whist[found, 0], whist[found, 1], whist[found, 2]
+                whist[found, 0] = whist[found, 1] = whist[found, 2] = 0.0
+        if chord <= 0.0:
+            # the grain meets no segment's line inside the segment (a corner poking past a
+            # joint's side, not merged): the overlap polygons' chords
+            chord = overlap_chord
+        norm = math.sqrt(snx * snx + sny * sny)
+        nx, ny = snx / norm, sny / norm
+        cx /= s
+        cy /= s
+        if nvi == 0:  # a disk: the point on the line through its centre along n
+            cx = px - (reach - s / chord) * nx
+            cy = py - (reach - s / chord) * ny
+        fx, fy, ti, _, fn, ep, delta = polygon_force(
+            wprm[first], s, chord, cx, cy, nx, ny, cx - px, cy - py, 0.0, 0.0,
+            vel[i, 0], vel[i, 1], omega[i, 2], 0.0, 0.0, 0.0, mass[i], whist, k, dt)
+        energy[0] += ep
+        force[i, 0] += fx
+        force[i, 1] += fy
+        torque[i, 2] += ti
+        contacts += 1
+        worst = max(worst, delta / inner[i])
+    # rows that are no contact's first: cleared (a member's slip was moved to its first above)
+    for w in range(nw):
+        if walls[w, 0] == ct.SEGMENT and seg[w, 7] != 2.0:
+            kk = base + 2 * w
+            whist[kk, 0] = whist[kk, 1] = whist[kk, 2] = 0.0
+    return contacts, worst
+
+
 @njit(cache=True)
 def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, walls, wprm, whist, dt, force, torque,
                         energy, buf):
@@ -790,19 +1065,32 @@ def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, wal
     nw = walls.shape[0]
     contacts = 0
     worst = 0.0
-    far = 0.0  # how far the parts of slotted and cone walls reach: only when there is one
+    far = 0.0  # how far the parts of slotted, cone and segment walls reach: only when there is one
+    segments = 0
     for w in range(nw):
-        if (walls[w, 0] == ct.PLANE and walls[w, 7] > 0.0) or walls[w, 0] == ct.CONE:
-            for i in range(n):
-                far = max(far, 1.0e3 * radius[i])
-            break
+        if (walls[w, 0] == ct.PLANE and walls[w, 7] > 0.0) or walls[w, 0] == ct.CONE or walls[w, 0] == ct.SEGMENT:
+            if far == 0.0:
+                for i in range(n):
+                    far = max(far, 1.0e3 * radius[i])
+            if walls[w, 0] == ct.SEGMENT:
+                segments += 1
+    # per segment, for one grain: its piece's overlap (area, centroid, normal, chord) and whether
+    # it is one contact with the next segment's
+    seg = np.zeros((nw if segments else 0, 9))
     for i in range(n):
         if fixed[i]:
             continue
         for q in range(nv[i]):
             buf[0, q] = wv[i, q, 0]
             buf[1, q] = wv[i, q, 1]
+        if segments:
+            c, dmax = _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, whist, dt, force,
+                                        torque, energy, buf, far, seg)
+            contacts += c
+            worst = max(worst, dmax)
         for w in range(nw):
+            if walls[w, 0] == ct.SEGMENT:
+                continue
             slot = walls[w, 0] == ct.PLANE and walls[w, 7] > 0.0
             cone = walls[w, 0] == ct.CONE
             for part in range(2 if slot or cone else 1):

@@ -438,6 +438,90 @@ def polygon_hopper():
     return rows
 
 
+@case("dem.polyline_walls")
+def polyline_walls():
+    """Segment walls (polylines) in 2D sets and the shared edges of triangle meshes: grains across
+    joints of a straight floor, the V hopper of dem.polygon_hopper built of 0.23 mm segments,
+    and resting grains over a mesh's shared edge or end (one contact, not two)."""
+    name = "dem.polyline_walls"
+    rows = []
+    g = 9.81
+    a = math.pi / 3
+    incline = "a block on an incline at 30 deg: a = g (sin 30 - mu cos 30) while sliding (mu < tan 30)"
+    out = ex.polygon_sliding_in_hopper(0.0, a, walls="polyline")
+    rows.append(relative_row(name, "1 mm square sliding down a polyline side (0.23 mm segments) of a 60 deg half-angle "
+                             "V, no friction: acceleration", out["acceleration"], out["predicted"], "m/s^2", 1e-9,
+                             incline, f"normal force / (m g sin a) {out['normal_force_ratio']:.10f}, spin "
+                             f"{out['spin']:.1e} rad/s"))
+    out = ex.polygon_sliding_in_hopper(0.3, a, walls="polyline")
+    rows.append(relative_row(name, "the same square, friction 0.3: acceleration (the slip history moves across the "
+                             "joints)", out["acceleration"], out["predicted"], "m/s^2", 1e-3, incline + "; the tolerance "
+                             "holds the rocking of the face under the friction's moment, as on the cone wall",
+                             f"spin {out['spin']:.2f} rad/s at the end of the window"))
+    out = ex.polygon_sliding_in_hopper(0.8, a, walls="polyline")
+    rows.append(Row(name, "the same square, friction 0.8: acceleration / g", out["acceleration"] / g, 0.0, "-",
+                    "below 1e-4 in magnitude", bool(abs(out["acceleration"] / g) < 1e-4),
+                    "static friction holds a block where mu >= tan(incline)", f"spin {out['spin']:.2f} rad/s"))
+    k = 1.0e3
+    m = 2500.0 * 1e-9
+    out = ex.polygon_resting_in_hopper(stiffness=k, walls="polyline")
+    rows.append(relative_row(name, "1 mm square resting on two faces in a 90 deg polyline V (the apex a corner: two "
+                             "contacts): vertical wall force / (m g)", out["weight_ratio"], 1.0, "-", 1e-6,
+                             "static equilibrium", f"drift {out['drift']:.1e} m, spin {out['spin']:.1e} rad/s"))
+    sink = m * g / (2 * k * math.sin(math.pi / 4) ** 2)
+    rows.append(relative_row(name, "the same square: height of its centre", out["height"], out["rest_height"] - sink,
+                             "m", 1e-6, "half a side / sin a above the apex, less the sink m g / (2 k sin^2 a)",
+                             f"sink {sink:.3e} m"))
+    out = ex.polygon_resting_in_hopper(orifice_half_width=0.3e-3, stiffness=k, walls="polyline")
+    rows.append(relative_row(name, "the same square over a 0.6 mm orifice (two polylines with free lower ends): "
+                             "vertical wall force / (m g)", out["weight_ratio"], 1.0, "-", 1e-6, "static equilibrium",
+                             f"drift {out['drift']:.1e} m"))
+    out = ex.polygon_resting_in_hopper(disk=True, stiffness=k, walls="polyline")
+    rows.append(relative_row(name, "1 mm disk (polygon set) resting in the polyline V: height of its centre",
+                             out["height"], out["rest_height"], "m", 1e-4, "a circle touching both sides: r / sin a; "
+                             "the tolerance holds the overlap at rest", f"vertical force / (m g) "
+                             f"{out['weight_ratio']:.7f}"))
+    for disk, half_width, what in ((False, 0.8e-3, "1 mm square over a 1.6 mm orifice"),
+                                   (True, 0.6e-3, "1 mm disk over a 1.2 mm orifice")):
+        out = ex.polygon_resting_in_hopper(disk=disk, orifice_half_width=half_width, stiffness=k, duration=0.05,
+                                           walls="polyline")
+        free = out["start_height"] - 0.5 * g * out["time"] ** 2
+        rows.append(Row(name, f"{what} of the polyline V: falls through untouched, height / free fall",
+                        out["height"] / free, 1.0, "-", "relative 1e-9",
+                        abs(out["height"] / free - 1.0) < 1e-9 and out["weight_ratio"] == 0.0,
+                        "free fall y0 - g t^2 / 2", f"t = {out['time']:.6g} s"))
+    # a straight floor of five segments: one line for the grains crossing its joints
+    for shape, what in (("square", "1 mm square (polygon set)"), ("disk", "1 mm disk (polygon set)"),
+                        ("lone-disk", "1 mm disk (disk-only set, the sphere contact)")):
+        out = ex.grain_across_polyline_joints(shape, 0.0)
+        rows.append(Row(name, f"{what} sliding at 10 mm/s across 4 joints of a straight floor, no friction: height "
+                        "range / static sink", out["height_range"] / out["sink"], 0.0, "-", "below 1e-6",
+                        bool(out["height_range"] / out["sink"] < 1e-6),
+                        "a straight line: no bump at the joints (two contacts there would lift the grain by the sink)",
+                        f"speed {out['speed_min']:.12g} to {out['speed_max']:.12g} m/s, x at the end "
+                        f"{out['x'] * 1e3:.3f} mm"))
+    for shape, what in (("disk", "1 mm disk (polygon set)"), ("lone-disk", "1 mm disk (disk-only set)")):
+        out = ex.grain_across_polyline_joints(shape, 0.5)
+        r = 0.5e-3
+        arm = r - out["sink"]  # the contact point lies the mean overlap below the surface
+        rolling = 0.01 / (1.0 + 0.5 * r * r / (arm * arm))
+        rows.append(relative_row(name, f"{what} launched sliding at 10 mm/s across the joints, friction 0.5: rolling "
+                                 "speed", out["speed"], rolling, "m/s", 1e-5, "angular momentum about the contact "
+                                 "point: v = v0 / (1 + I / (m l^2)), I = m r^2 / 2, lever l = r less the overlap "
+                                 "(2/3 v0 for l = r)", f"spin {out['spin']:.4f} rad/s"))
+    for kind, x, what, contacts in (("triangles", 0.0, "sphere over the shared diagonal of a two-triangle floor", 1),
+                                    ("triangles", 1e-3, "sphere over the diagonal, 1.4 mm from the centre", 1),
+                                    ("segments", 1e-3, "disk (disk-only set) over a joint of a straight polyline", 1),
+                                    ("valley", 0.0, "disk (disk-only set) in a 90 deg polyline valley", 2)):
+        out = ex.resting_on_mesh_joint(kind, x)
+        rows.append(relative_row(name, f"{what}: overlap at rest", out["overlap"], out["expected"], "m", 1e-6,
+                                 "m g / k on one contact (m g / (2 k cos 45) on each side of the valley); two "
+                                 "contacts over a shared edge would halve it",
+                                 f"{out['wall_contacts']} wall contact(s) (expected {contacts})"))
+        rows[-1].passed = rows[-1].passed and out["wall_contacts"] == contacts
+    return rows
+
+
 @case("dem.polygon_contacts")
 def polygon_contacts():
     """2D convex polygons by their overlap area (Tillemans & Herrmann 1995): restitution and
