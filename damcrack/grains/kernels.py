@@ -31,77 +31,92 @@ def _muscl_flux(qmm, qm, qp, qpp, vel):
 
 
 @njit(parallel=True, cache=True)
-def momentum_terms(q, ux, uy, uz, c, lo, hi, h, advect, ndim, adv_out, lap_out):
+def momentum_terms(q, ux, uy, uz, c, lo, hi, h, advect, ndim, adv_out, lap_out, bands):
     """For component ``c`` at padded indices lo <= (i, j, k) < hi: ``adv_out = div(u q)`` and
     ``lap_out = Laplacian(q)`` (second-order, 7-point).
 
-    A cell's low face along the innermost running index is the previous cell's high face, with
-    the same arguments in the same order, so its flux is carried over instead of recomputed: z in
-    3D, y in 2D (one k). The same bits as computing both faces."""
+    A cell's low face along an axis is the previous cell's high face there, with the same
+    arguments in the same order, so its flux is carried over instead of recomputed: along z in a
+    scalar, along y in a row (one value per k), along x in a plane (per j and k) that each of the
+    ``bands`` bands of the first axis keeps (in parallel over bands: the first row of a band
+    computes its low faces). The same bits as computing both faces, for any number of bands."""
     inv_h = 1.0 / h
     inv_h2 = 1.0 / (h * h)
-    one_k = hi[2] - lo[2] == 1
-    for i in prange(lo[0], hi[0]):
-        carry_y = 0.0
-        for j in range(lo[1], hi[1]):
-            carry_z = 0.0
-            for k in range(lo[2], hi[2]):
-                q0 = q[i, j, k]
-                lap = (q[i + 1, j, k] + q[i - 1, j, k] + q[i, j + 1, k] + q[i, j - 1, k] - 4.0 * q0) * inv_h2
-                if ndim == 3:
-                    lap += (q[i, j, k + 1] + q[i, j, k - 1] - 2.0 * q0) * inv_h2
-                lap_out[i, j, k] = lap
-                if not advect:
-                    adv_out[i, j, k] = 0.0
-                    continue
-                # x-direction
-                if c == 0:
-                    alo = 0.5 * (q[i - 1, j, k] + q0)
-                    ahi = 0.5 * (q0 + q[i + 1, j, k])
-                elif c == 1:
-                    alo = 0.5 * (ux[i, j - 1, k] + ux[i, j, k])
-                    ahi = 0.5 * (ux[i + 1, j - 1, k] + ux[i + 1, j, k])
-                else:
-                    alo = 0.5 * (ux[i, j, k - 1] + ux[i, j, k])
-                    ahi = 0.5 * (ux[i + 1, j, k - 1] + ux[i + 1, j, k])
-                f_hi = _muscl_flux(q[i - 1, j, k], q0, q[i + 1, j, k], q[i + 2, j, k], ahi)
-                f_lo = _muscl_flux(q[i - 2, j, k], q[i - 1, j, k], q0, q[i + 1, j, k], alo)
-                adv = f_hi - f_lo
-                # y-direction
-                if c == 1:
-                    alo = 0.5 * (q[i, j - 1, k] + q0)
-                    ahi = 0.5 * (q0 + q[i, j + 1, k])
-                elif c == 0:
-                    alo = 0.5 * (uy[i - 1, j, k] + uy[i, j, k])
-                    ahi = 0.5 * (uy[i - 1, j + 1, k] + uy[i, j + 1, k])
-                else:
-                    alo = 0.5 * (uy[i, j, k - 1] + uy[i, j, k])
-                    ahi = 0.5 * (uy[i, j + 1, k - 1] + uy[i, j + 1, k])
-                f_hi = _muscl_flux(q[i, j - 1, k], q0, q[i, j + 1, k], q[i, j + 2, k], ahi)
-                if one_k and j > lo[1]:
-                    f_lo = carry_y
-                else:
-                    f_lo = _muscl_flux(q[i, j - 2, k], q[i, j - 1, k], q0, q[i, j + 1, k], alo)
-                carry_y = f_hi
-                adv += f_hi - f_lo
-                if ndim == 3:
-                    if c == 2:
-                        alo = 0.5 * (q[i, j, k - 1] + q0)
-                        ahi = 0.5 * (q0 + q[i, j, k + 1])
+    n1 = hi[1] - lo[1]
+    n2 = hi[2] - lo[2]
+    rows = hi[0] - lo[0]
+    bands = max(1, min(rows, bands))
+    for band in prange(bands):
+        i_first = lo[0] + (band * rows) // bands
+        i_end = lo[0] + ((band + 1) * rows) // bands
+        carry_x = np.empty((n1, n2))  # the x flux of the previous i's high faces
+        carry_y = np.empty(n2)  # the y flux of the previous j's high faces
+        for i in range(i_first, i_end):
+            for j in range(lo[1], hi[1]):
+                carry_z = 0.0
+                for k in range(lo[2], hi[2]):
+                    q0 = q[i, j, k]
+                    lap = (q[i + 1, j, k] + q[i - 1, j, k] + q[i, j + 1, k] + q[i, j - 1, k] - 4.0 * q0) * inv_h2
+                    if ndim == 3:
+                        lap += (q[i, j, k + 1] + q[i, j, k - 1] - 2.0 * q0) * inv_h2
+                    lap_out[i, j, k] = lap
+                    if not advect:
+                        adv_out[i, j, k] = 0.0
+                        continue
+                    jj = j - lo[1]
+                    kk = k - lo[2]
+                    # x-direction
+                    if c == 0:
+                        alo = 0.5 * (q[i - 1, j, k] + q0)
+                        ahi = 0.5 * (q0 + q[i + 1, j, k])
+                    elif c == 1:
+                        alo = 0.5 * (ux[i, j - 1, k] + ux[i, j, k])
+                        ahi = 0.5 * (ux[i + 1, j - 1, k] + ux[i + 1, j, k])
+                    else:
+                        alo = 0.5 * (ux[i, j, k - 1] + ux[i, j, k])
+                        ahi = 0.5 * (ux[i + 1, j, k - 1] + ux[i + 1, j, k])
+                    f_hi = _muscl_flux(q[i - 1, j, k], q0, q[i + 1, j, k], q[i + 2, j, k], ahi)
+                    if i > i_first:
+                        f_lo = carry_x[jj, kk]
+                    else:
+                        f_lo = _muscl_flux(q[i - 2, j, k], q[i - 1, j, k], q0, q[i + 1, j, k], alo)
+                    carry_x[jj, kk] = f_hi
+                    adv = f_hi - f_lo
+                    # y-direction
+                    if c == 1:
+                        alo = 0.5 * (q[i, j - 1, k] + q0)
+                        ahi = 0.5 * (q0 + q[i, j + 1, k])
                     elif c == 0:
-                        alo = 0.5 * (uz[i - 1, j, k] + uz[i, j, k])
-                        ahi = 0.5 * (uz[i - 1, j, k + 1] + uz[i, j, k + 1])
+                        alo = 0.5 * (uy[i - 1, j, k] + uy[i, j, k])
+                        ahi = 0.5 * (uy[i - 1, j + 1, k] + uy[i, j + 1, k])
                     else:
-                        alo = 0.5 * (uz[i, j - 1, k] + uz[i, j, k])
-                        ahi = 0.5 * (uz[i, j - 1, k + 1] + uz[i, j, k + 1])
-                    f_hi = _muscl_flux(q[i, j, k - 1], q0, q[i, j, k + 1], q[i, j, k + 2], ahi)
-                    if k > lo[2]:
-                        f_lo = carry_z
+                        alo = 0.5 * (uy[i, j, k - 1] + uy[i, j, k])
+                        ahi = 0.5 * (uy[i, j + 1, k - 1] + uy[i, j + 1, k])
+                    f_hi = _muscl_flux(q[i, j - 1, k], q0, q[i, j + 1, k], q[i, j + 2, k], ahi)
+                    if j > lo[1]:
+                        f_lo = carry_y[kk]
                     else:
-                        f_lo = _muscl_flux(q[i, j, k - 2], q[i, j, k - 1], q0, q[i, j, k + 1], alo)
-                    carry_z = f_hi
+                        f_lo = _muscl_flux(q[i, j - 2, k], q[i, j - 1, k], q0, q[i, j + 1, k], alo)
+                    carry_y[kk] = f_hi
                     adv += f_hi - f_lo
-                adv_out[i, j, k] = adv * inv_h
+                    if ndim == 3:
+                        if c == 2:
+                            alo = 0.5 * (q[i, j, k - 1] + q0)
+                            ahi = 0.5 * (q0 + q[i, j, k + 1])
+                        elif c == 0:
+                            alo = 0.5 * (uz[i - 1, j, k] + uz[i, j, k])
+                            ahi = 0.5 * (uz[i - 1, j, k + 1] + uz[i, j, k + 1])
+                        else:
+                            alo = 0.5 * (uz[i, j - 1, k] + uz[i, j, k])
+                            ahi = 0.5 * (uz[i, j - 1, k + 1] + uz[i, j, k + 1])
+                        f_hi = _muscl_flux(q[i, j, k - 1], q0, q[i, j, k + 1], q[i, j, k + 2], ahi)
+                        if k > lo[2]:
+                            f_lo = carry_z
+                        else:
+                            f_lo = _muscl_flux(q[i, j, k - 2], q[i, j, k - 1], q0, q[i, j, k + 1], alo)
+                        carry_z = f_hi
+                        adv += f_hi - f_lo
+                    adv_out[i, j, k] = adv * inv_h
 
 
 @njit(parallel=True, cache=True)

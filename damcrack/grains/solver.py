@@ -497,7 +497,8 @@ class FlowSolver:
             lo = np.array([G, G, G], dtype=np.int64)
             hi = np.array([s - G for s in shp], dtype=np.int64)
             kernels.momentum_terms(self.u[c], self.u[0], self.u[1], self.u[2], c, lo, hi, grid.spacing,
-                                   self.numerics.advection, ndim, self._scratch_adv[c], self._scratch_lap[c])
+                                   self.numerics.advection, ndim, self._scratch_adv[c], self._scratch_lap[c],
+                                   self._blend_bands())
         weight = 1.0 - self.theta
         for c in range(ndim):
             sl = self._unknown_slices(c)
@@ -650,9 +651,9 @@ class FlowSolver:
             fill_ghosts(self.grid, c, self.u[c])
 
     def _blend_bands(self):
-        """Bands of the first axis for the parallel blend: two per thread (a settled bed or a
-        cluster leaves some bands nearly empty), at most one per cell row. The blend's result
-        does not depend on the number."""
+        """Bands of the first axis for the parallel blend and the momentum terms: two per thread
+        (a settled bed or a cluster leaves some bands nearly empty), at most one per cell row.
+        Neither result depends on the number."""
         import numba
 
         return int(max(1, min(2 * numba.get_num_threads(), self.grid.shape[0])))
