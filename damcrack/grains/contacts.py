@@ -393,7 +393,8 @@ def link_segments(packed: np.ndarray) -> np.ndarray:
     for w in seg:
         flags = int(packed[w, 11])
         if flags & 2:
-            match = [v for v in seg if v != w and int(packed[v, 11]) & 1 and np.array_equal(packed[v, 1:3], packed[w, 3:5])]
+            match = [v for v in seg
+                     if v != w and int(packed[v, 11]) & 1 and np.array_equal(packed[v, 1:3], packed[w, 3:5])]
             if len(match) != 1:
                 raise InputError("walls.segment.end_side", f"segment {int(w)}'s end {tuple(packed[w, 3:5])} is joined "
                                  f"but {len(match)} segments start there", "exactly one joined neighbour "
@@ -902,10 +903,11 @@ def wall_gap(walls, w, px, py, pz, r):
 def _shared_contact(walls, w, gap, px, py, pz, r):
     """Whether mesh wall w's contact with the particle at p (centre distance ``gap`` < r) is one
     that another mesh wall makes already: w's nearest point q lies on an edge, a vertex or an end
-    of w, and a mesh wall v in contact that is nearer (or as near, with q inside its face or a
-    lower index) holds q too (within 1e-9 r). A sphere over the shared edge of a flat mesh then meets one triangle, not
-    two, and one beside the edge is not pushed by the neighbour's edge; in a valley or on a ridge
-    each face in contact still acts (a face contact, q inside w, is never dropped)."""
+    of w, and a mesh wall v in contact that is nearer (or as near, with its own nearest point
+    inside its face, or with a lower index) holds q too (within 1e-9 r). A sphere over the shared
+    edge of a flat mesh then meets one triangle, not two, and one beside the edge is not pushed by
+    the neighbour's edge; in a valley or on a ridge each face in contact still acts (a face
+    contact, q inside w, is never dropped)."""
     qx, qy, qz, inside = mesh_closest(walls, w, px, py, pz)
     if inside:
         return False

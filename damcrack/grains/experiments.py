@@ -302,7 +302,8 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
                      f"silo D0/d={orifice_ratio:g}", shape, progress)
     t, m = res["t"], res["m"]
     return {"orifice_ratio": float(orifice_ratio), "width_ratio": width_ratio, "fill_ratio": fill_ratio,
-            "hopper_angle": hopper_angle, "hopper_height": h_v, "hopper_walls": hopper_walls if hopper_angle is not None else None,
+            "hopper_angle": hopper_angle, "hopper_height": h_v,
+            "hopper_walls": hopper_walls if hopper_angle is not None else None,
             "diameter": d, "density": density, "rate": res["rate"], "rate_error": res["rate_error"],
             "solid_fraction": res["solid_fraction"], "exits": res["exits"], "clogs": res["clogs"],
             "measured_time": float(t[-1]) if t.size else 0.0, "particles": n,

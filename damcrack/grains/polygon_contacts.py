@@ -935,9 +935,9 @@ def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, 
     """Grain i against the segment walls (polylines), vertices in rows 0-1 of ``buf``. Each
     segment's piece (:func:`_segment_piece`) is found; pieces of neighbouring segments that the
     grain joins across their shared side (:func:`_meets_side`), at a joint that is not a corner
-    (:func:`_merges`), are one contact: the areas and
-    chords add, the normal is the area-weighted mean of the pieces' normals, the point the
-    area-weighted centroid. So a grain across a joint of a straight polyline feels one line (the
+    (:func:`_merges`), are one contact: the areas add, and so do the lengths of the grain's chord
+    on each segment's line (the mean depth is their quotient); the normal is the area-weighted
+    mean of the pieces' normals, the point the area-weighted centroid. So a grain across a joint of a straight polyline feels one line (the
     mean-depth law is not additive: two pieces of depth delta alone would push 2 k delta), and a
     grain in a valley touching both sides apart feels two contacts. The history row of a contact
     is its first segment's (part 0); when the contact's first segment changes (a grain sliding
