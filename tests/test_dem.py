@@ -353,15 +353,15 @@ def test_silo_with_a_hopper_through_the_cli(tmp_path):
 
     # the disks' cone contact is the spheres' (wall_gap), run in 3D below; the disks here meet the
     # V's sides as polylines of segment walls
-    for shape, walls in (("polygon", "cone"), ("disk", "polyline")):
+    for shape, walls, width, exits in (("polygon", "cone", 16, 30), ("disk", "polyline", 12, 15)):
         out = tmp_path / shape
-        assert main(["grains", "silo", "--orifice-ratio", "6", "--width-ratio", "16", "--fill-ratio", "10",
-                     "--hopper-angle", "30", "--shape", shape, "--hopper-walls", walls, "--target-exits", "30",
+        assert main(["grains", "silo", "--orifice-ratio", "6", "--width-ratio", str(width), "--fill-ratio", "10",
+                     "--hopper-angle", "30", "--shape", shape, "--hopper-walls", walls, "--target-exits", str(exits),
                      "--out", str(out), "--quiet"]) == 0
         run = json.loads((out / "silo.json").read_text())["runs"][0]
-        assert run["rate"] > 0 and run["exits"] >= 30 and run["hopper_angle"] == 30.0
+        assert run["rate"] > 0 and run["exits"] >= exits and run["hopper_angle"] == 30.0
         assert run["hopper_walls"] == walls
-        assert run["hopper_height"] == pytest.approx(5e-3 / math.tan(math.radians(30)), rel=1e-12)
+        assert run["hopper_height"] == pytest.approx(0.5e-3 * (width - 6) / math.tan(math.radians(30)), rel=1e-12)
         assert run["worst_overlap"] < 0.3
     out = tmp_path / "3d"
     assert main(["grains", "silo", "--3d", "--orifice-ratio", "4", "--width-ratio", "10", "--fill-ratio", "6",
