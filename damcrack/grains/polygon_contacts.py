@@ -688,27 +688,12 @@ def _segment_piece(P, n, px, py, radius, walls, w, far):
 def _meets_side(P, n, px, py, radius, jx, jy, dx, dy, depth):
     """Whether the grain (rows 0-1, n vertices; n = 0: a disk) meets the joint's side, the
     segment from J = (jx, jy) to J + depth (dx, dy): then its overlaps with the two pieces either
-    side are one contact."""
-    ax, ay = depth * dx, depth * dy
-    if n == 0:
-        t = ((px - jx) * ax + (py - jy) * ay) / (ax * ax + ay * ay)
-        t = min(max(t, 0.0), 1.0)
-        qx, qy = jx + t * ax - px, jy + t * ay - py
-        return qx * qx + qy * qy < radius * radius
-    lo, hi = math.inf, -math.inf  # the polygon's chord on the side's line, as fractions of it
-    prev = ax * (P[1, n - 1] - jy) - ay * (P[0, n - 1] - jx)
-    for q in range(n):
-        cur = ax * (P[1, q] - jy) - ay * (P[0, q] - jx)
-        if (prev < 0.0) != (cur < 0.0) and prev != cur:
-            k = q - 1 if q > 0 else n - 1
-            f = prev / (prev - cur)
-            x = P[0, k] + f * (P[0, q] - P[0, k])
-            y = P[1, k] + f * (P[1, q] - P[1, k])
-            t = ((x - jx) * ax + (y - jy) * ay) / (ax * ax + ay * ay)
-            lo = min(lo, t)
-            hi = max(hi, t)
-        prev = cur
-    return hi >= 0.0 and lo <= 1.0
+    side are one contact. The grain's chord on the side's line (:func:`_line_interval`) against
+    the side's extent."""
+    size = math.sqrt(dx * dx + dy * dy)
+    tx, ty = dx / size, dy / size
+    lo, hi = _line_interval(P, n, px, py, radius, jx, jy, tx, ty, -ty, tx)
+    return hi >= 0.0 and lo <= depth * size
 
 
 @njit(cache=True)
@@ -914,6 +899,21 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
     return contacts, worst
 
 
+@njit(cache=True)
+def _wall_contact(prm, s, chord, cx, cy, nx, ny, i, pos, vel, omega, mass, whist, k, dt, force, torque, energy):
+    """One wall contact of grain i (a wall is at rest): :func:`polygon_force` at the contact point
+    (cx, cy), its force and torque added to grain i's and its elastic energy to ``energy[0]``.
+    Returns the mean depth."""
+    fx, fy, ti, _, _, ep, delta = polygon_force(
+        prm, s, chord, cx, cy, nx, ny, cx - pos[i, 0], cy - pos[i, 1], 0.0, 0.0,
+        vel[i, 0], vel[i, 1], omega[i, 2], 0.0, 0.0, 0.0, mass[i], whist, k, dt)
+    energy[0] += ep
+    force[i, 0] += fx
+    force[i, 1] += fy
+    torque[i, 2] += ti
+    return delta
+
+
 MERGE_TURN = math.radians(30.0)  # a concave joint turning more than this is a corner: two contacts
 
 
@@ -1036,13 +1036,8 @@ def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, 
         if nvi == 0:  # a disk: the point on the line through its centre along n
             cx = px - (reach - s / chord) * nx
             cy = py - (reach - s / chord) * ny
-        fx, fy, ti, _, fn, ep, delta = polygon_force(
-            wprm[first], s, chord, cx, cy, nx, ny, cx - px, cy - py, 0.0, 0.0,
-            vel[i, 0], vel[i, 1], omega[i, 2], 0.0, 0.0, 0.0, mass[i], whist, k, dt)
-        energy[0] += ep
-        force[i, 0] += fx
-        force[i, 1] += fy
-        torque[i, 2] += ti
+        delta = _wall_contact(wprm[first], s, chord, cx, cy, nx, ny, i, pos, vel, omega, mass, whist, k, dt, force,
+                              torque, energy)
         contacts += 1
         worst = max(worst, delta / inner[i])
     # rows that are no contact's first: cleared (a member's slip was moved to its first above)
@@ -1137,13 +1132,8 @@ def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, wal
                 if s <= 0.0:
                     whist[k, 0] = whist[k, 1] = whist[k, 2] = 0.0
                     continue
-                fx, fy, ti, _, fn, ep, delta = polygon_force(
-                    wprm[w], s, chord, cx, cy, nx, ny, cx - pos[i, 0], cy - pos[i, 1], 0.0, 0.0,
-                    vel[i, 0], vel[i, 1], omega[i, 2], 0.0, 0.0, 0.0, mass[i], whist, k, dt)
-                energy[0] += ep
-                force[i, 0] += fx
-                force[i, 1] += fy
-                torque[i, 2] += ti
+                delta = _wall_contact(wprm[w], s, chord, cx, cy, nx, ny, i, pos, vel, omega, mass, whist, k, dt, force,
+                                      torque, energy)
                 contacts += 1
                 if delta / inner[i] > worst:
                     worst = delta / inner[i]
