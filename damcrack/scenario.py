@@ -700,11 +700,12 @@ class GrainsContacts(_Strict):
     """DEM contacts between the particles and with the grid's wall sides, sub-stepped inside each
     fluid step (damcrack.grains.contacts; 2D convex polygons: damcrack.grains.polygon_contacts)."""
 
-    model: Literal["linear", "hertz", "overlap-volume"] = Field(
-        "linear", description="hertz for spheres/disks only; polygons take linear (on the mean overlap depth) or "
-                              "overlap-volume (the report's Eq. 51)")
-    normal_stiffness: Optional[float] = Field(None, gt=0, le=1e15, description="linear: k_n [N/m] (2D: per slab); "
-                                              "overlap-volume: k_v [N/m^3]")
+    model: Literal["linear", "hertz", "overlap-volume", "mean-depth-potential"] = Field(
+        "linear", description="hertz for spheres/disks only; polygons take linear (on the mean overlap depth), "
+                              "overlap-volume (the report's Eq. 51) or mean-depth-potential (the linear law as "
+                              "the gradient of k_n delta^2 / 2, which conserves energy)")
+    normal_stiffness: Optional[float] = Field(None, gt=0, le=1e15, description="linear, mean-depth-potential: k_n [N/m] "
+                                              "(2D: per slab); overlap-volume: k_v [N/m^3]")
     normal_damping: float = Field(0.0, ge=0, le=1e15, description="overlap-volume: d_v [N s/m^4]")
     young_modulus_pa: float = Field(1.0e7, gt=0, le=1e13, description="hertz")
     poisson_ratio: float = Field(0.3, gt=-1, lt=0.5, description="hertz")

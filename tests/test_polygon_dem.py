@@ -427,3 +427,147 @@ def test_segment_piece_geometry():
     ridge = ct.polyline_walls([(-1.0, -1.0), (0.0, 0.0), (1.0, -1.0)])
     packed = ct.link_segments(np.array([w.packed() for w in ridge]))
     assert pc._segment_depth(packed, 0, 100.0) == pytest.approx(0.5 * math.sqrt(2), rel=1e-12)
+
+
+def _hull(rng, vertices, size=1e-3):
+    from scipy.spatial import ConvexHull
+
+    a = np.sort(rng.uniform(0.0, 2 * math.pi, vertices))
+    pts = 0.5 * size * np.column_stack([np.cos(a), np.sin(a)])
+    return pts[ConvexHull(pts).vertices]
+
+
+def _gradient_error(dem, movers):
+    """Largest difference between the contact forces and torques of ``dem`` and minus the
+    central-difference gradient of its elastic energy, over the particles ``movers`` (positions
+    and angles), relative to the largest force (torques: to the largest force times 1 mm)."""
+    p = dem.particles
+
+    def energy():
+        dem._refresh_forces()
+        return float(dem.energy[0])
+
+    energy()
+    force, torque = dem.force.copy(), dem.torque.copy()
+    scale = float(np.abs(force[:, :2]).max())
+    assert scale > 0
+    worst = 0.0
+    h, th = 1e-8, 1e-5  # 1e-5 of the sizes: far from round-off (a slot part reaches 1e3 radii)
+    for i in movers:
+        for c in range(2):
+            p.position[i, c] += h
+            ep = energy()
+            p.position[i, c] -= 2 * h
+            em = energy()
+            p.position[i, c] += h
+            worst = max(worst, abs(-(ep - em) / (2 * h) - force[i, c]) / scale)
+        dem.theta[i] += th
+        ep = energy()
+        dem.theta[i] -= 2 * th
+        em = energy()
+        dem.theta[i] += th
+        worst = max(worst, abs(-(ep - em) / (2 * th) - torque[i, 2]) / (scale * 1e-3))
+    energy()
+    return worst
+
+
+def _press(dem, i, direction, extra):
+    """Move particle i along ``direction`` until its contacts grow, then ``extra`` [m] further."""
+    p = dem.particles
+    dem._refresh_forces()
+    start = int(dem.stats_arr[0] + dem.stats_arr[1])
+    for _ in range(400):
+        dem._rebuild()
+        dem._refresh_forces()
+        if dem.stats_arr[0] + dem.stats_arr[1] > start:
+            break
+        p.position[i, :2] += 1e-5 * np.asarray(direction)
+    else:
+        raise AssertionError("no contact")
+    p.position[i, :2] += extra * np.asarray(direction)
+
+
+MDP = ct.ContactMaterial(model="mean-depth-potential", normal_stiffness=1e3, restitution=1.0, friction=0.0)
+
+
+def test_mean_depth_potential_force_is_minus_the_energy_gradient():
+    """The mean-depth-potential law's force and torque are minus the gradient of its energy
+    k_n (S / H)^2 / 2 (central differences agree to 1e-5 of the force; a slot part, 1e3 radii long,
+    costs the last digits): polygon
+    pairs (two crossings, and four where corners cut into each other), a disk against a
+    polygon, two disks, and every wall kind the law takes (plane, slotted plane, cone side,
+    cylinder post and drum; polygons and disks)."""
+    rng = np.random.default_rng(5)
+    mm = 1e-3
+    for _ in range(6):  # polygon pairs
+        p = Particles.polygons([[0.0, 0.0, 0.0], [rng.uniform(-0.3, 0.3) * mm, 1.1 * mm, 0.0]],
+                               [_hull(rng, 7), _hull(rng, 5)], 2500.0, angle=rng.uniform(0, 2 * math.pi, 2))
+        p.ndim, p.depth = 2, mm
+        dem = DEM(p, MDP)
+        _press(dem, 1, (0.0, -1.0), rng.uniform(0.01, 0.08) * mm)
+        assert _gradient_error(dem, [0, 1]) < 1e-5
+    # two corners cutting into each other, from an elastic cluster: the outlines cross four times
+    a = np.array([[3.7586, 4.6536], [4.0127, 4.0153], [4.7183, 4.3992], [4.5560, 4.8420], [4.1641, 4.9653],
+                  [4.0096, 4.9209], [4.0010, 4.9168]]) * mm
+    b = np.array([[4.0307, 4.0131], [3.5659, 4.7361], [3.5483, 4.6966], [3.5466, 4.6923], [3.5313, 4.3798],
+                  [3.5516, 4.3210], [3.5547, 4.3135]]) * mm
+
+    def centroid(v):
+        x, y = v[:, 0], v[:, 1]
+        cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+        return np.array([((x + np.roll(x, -1)) * cross).sum(), ((y + np.roll(y, -1)) * cross).sum()]) / (3 * cross.sum())
+
+    p = Particles.polygons(np.zeros((2, 3)), [a, b], 2500.0)
+    p.position[0, :2] = centroid(a)
+    p.position[1, :2] = centroid(b)
+    p.ndim, p.depth = 2, mm
+    dem = DEM(p, MDP, overlap_tolerance=1.0)
+    d = p.position[0, :2] - p.position[1, :2]
+    wv, nv = dem.world_vertices, dem.n_vertices
+    assert pc.polygon_overlap(wv[0, :nv[0], 0], wv[0, :nv[0], 1], nv[0], wv[1, :nv[1], 0], wv[1, :nv[1], 1], nv[1],
+                              d[0], d[1], BUF)[6] == 4
+    assert _gradient_error(dem, [0, 1]) < 1e-5
+    # a disk on a polygon, and two disks (a mixed set), and the disk on a plane
+    p = Particles.concatenate([Particles.polygons([[0.0, 0.0, 0.0]], [_hull(rng, 6)], 2500.0),
+                               Particles(np.array([[0.2 * mm, 1.0 * mm, 0.0], [3 * mm, 0.0, 0.0]]), 0.4 * mm, 2500.0,
+                                         False)])
+    p.ndim, p.depth = 2, mm
+    dem = DEM(p, MDP, walls=[ct.Wall("plane", point=(0.0, -0.6 * mm, 0.0), normal=(0.0, 1.0, 0.0))])
+    _press(dem, 1, (0.0, -1.0), 0.03 * mm)
+    assert _gradient_error(dem, [0, 1]) < 1e-5
+    p.position[2, :2] = (1.2 * mm, 1.0 * mm)
+    _press(dem, 2, (-1.0, 0.0), 0.04 * mm)  # disk on disk
+    assert _gradient_error(dem, [1, 2]) < 1e-5
+    p.position[2, :2] = (2.0 * mm, 0.0)
+    _press(dem, 2, (0.0, -1.0), 0.05 * mm)  # a disk on the floor
+    assert _gradient_error(dem, [2]) < 1e-5
+    # walls: each kind with a polygon and with a disk
+    poly = _hull(rng, 7)
+    walls = {
+        "tilted plane": ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.2, 1.0, 0.0)),
+        "slot": ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0), hole_radius=0.3 * mm),
+        "cone side": ct.Wall("cone", point=(0.0, -2.0 * mm, 0.0), axis=(0.0, 1.0, 0.0), half_angle=math.pi / 4),
+        "post": ct.Wall("cylinder", point=(0.0, -2.0 * mm, 0.0), axis=(0.0, 0.0, 1.0), radius=2.0 * mm, inside=False),
+        "drum": ct.Wall("cylinder", point=(0.0, 1.0 * mm, 0.0), axis=(0.0, 0.0, 1.0), radius=2.0 * mm, inside=True),
+    }
+    for name, wall in walls.items():
+        for disk in (False, True):
+            start = [0.25 * mm, 1.0 * mm, 0.0]
+            if disk:
+                p = Particles.concatenate([Particles(np.array([start]), 0.45 * mm, 2500.0, False),
+                                           Particles.polygons([[-1.0 * mm, 1.0 * mm, 0.0]], [poly], 2500.0)])
+            else:
+                p = Particles.polygons([start], [poly], 2500.0, angle=0.3)
+            p.ndim, p.depth = 2, mm
+            dem = DEM(p, MDP, walls=[wall])
+            _press(dem, 0, (0.0, -1.0) if name != "drum" else (0.0, 1.0), 0.04 * mm)
+            assert _gradient_error(dem, [0]) < 1e-5, (name, disk)
+
+
+def test_mean_depth_potential_inputs():
+    p = ex.squares_and_disks([[0.0, 0.0, 0.0]], [])
+    with pytest.raises(InputError, match="walls.kind"):
+        DEM(p, MDP, walls=ct.polyline_walls([(-1e-3, 0.0), (0.0, -1e-3), (1e-3, 0.0)]))
+    disks = ex.squares_and_disks([], [[0.0, 0.0, 0.0]])
+    with pytest.raises(InputError, match="contacts.model"):
+        DEM(disks, MDP)

@@ -46,8 +46,9 @@ from numba import njit
 
 from ..errors import InputError
 
-LINEAR, HERTZ, OVERLAP_VOLUME = 0, 1, 2
-MODELS = {"linear": LINEAR, "hertz": HERTZ, "overlap-volume": OVERLAP_VOLUME}
+LINEAR, HERTZ, OVERLAP_VOLUME, MEAN_DEPTH_POTENTIAL = 0, 1, 2, 3
+MODELS = {"linear": LINEAR, "hertz": HERTZ, "overlap-volume": OVERLAP_VOLUME,
+          "mean-depth-potential": MEAN_DEPTH_POTENTIAL}
 
 # wall kinds
 PLANE, CYLINDER, CONE, TRIANGLE, SEGMENT = 0, 1, 2, 3, 4
@@ -61,10 +62,13 @@ N_PARAMS = 13
 
 @dataclass
 class ContactMaterial:
-    """Material and contact-law parameters (SI). ``model``: "hertz" | "linear" | "overlap-volume".
+    """Material and contact-law parameters (SI). ``model``: "hertz" | "linear" | "overlap-volume" |
+    "mean-depth-potential" (2D polygon sets only: the conservative form of the linear law,
+    :mod:`.polygon_contacts`).
 
     * hertz: ``young_modulus`` [Pa], ``poisson_ratio``; ``restitution`` sets the damping.
     * linear: ``normal_stiffness`` k_n [N/m] (in 2D per slab), ``tangential_stiffness_ratio`` k_t/k_n.
+    * mean-depth-potential: as linear (``normal_stiffness`` k_n [N/m], the ratio k_t/k_n).
     * overlap-volume: ``normal_stiffness`` k_v [N/m^3] and ``normal_damping`` d_v [N s/m^4]
       (the report's k_n, d_n), ``tangential_stiffness_ratio`` on the tangent stiffness.
     """
@@ -192,7 +196,8 @@ def pack_params(material: ContactMaterial, other: ContactMaterial | None, ndim: 
     if material.model == "overlap-volume":
         out[P_ALPHA] = material.normal_damping
     else:
-        out[P_ALPHA] = damping_alpha(material.model, e)
+        # the mean-depth-potential law is the linear spring-dashpot on a face: the linear alpha(e)
+        out[P_ALPHA] = damping_alpha("hertz" if material.model == "hertz" else "linear", e)
     out[P_MU] = mu
     out[P_MUR] = mur
     out[P_TDAMP] = 1.0 if material.tangential_damping else 0.0

@@ -259,6 +259,10 @@ class DEM:
                              "spheres/disks, or 2D convex polygons (with or without disks) only")
         if self.polygons:
             _check_polygon_contacts(material, walls)
+        elif material.model == "mean-depth-potential":
+            raise InputError("contacts.model", "mean-depth-potential is the conservative law of overlapping 2D "
+                             "polygons", "linear, hertz or overlap-volume for spheres and disks; "
+                             "mean-depth-potential for sets holding 2D convex polygons")
         self.material = material
         self.ndim = p.ndim
         self.box = box or DomainBox()
@@ -430,7 +434,7 @@ class DEM:
         m = float(self.mass[free].min()) if free.any() else float(self.mass.min())
         r = float(p.radius[free].min()) if free.any() else float(p.radius.min())
         mstar = 0.5 * m
-        if mat.model == "linear":
+        if mat.model in ("linear", "mean-depth-potential"):
             k = max(self.prm[ct.P_STIFF], *(self.wprm[:, ct.P_STIFF] if len(self.wprm) else [0.0]))
             return math.pi * math.sqrt(mstar / k)
         if mat.model == "overlap-volume":
@@ -543,7 +547,7 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
     plane (a hopper's two sides) and segments (polylines)."""
     if material.model == "hertz":
         raise InputError("contacts.model", "Hertz has no meaning for the flat faces of polygons",
-                         "linear or overlap-volume for polygons")
+                         "linear, overlap-volume or mean-depth-potential for polygons")
     if material.rolling_friction > 0:
         raise InputError("contacts.rolling_friction", f"{material.rolling_friction} (polygons roll on their "
                          "corners; the rolling spring is for disks)", "0 for polygons")
@@ -559,7 +563,12 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
                              "plane walls with the normal in the x-y plane (a hole is a slot), cylinders along z, "
                              "cones with the axis in the x-y plane (a hopper), or segments (polylines), for polygons")
         if w.material is not None and w.material.model == "hertz":
-            raise InputError("walls.material.model", "hertz with polygons", "linear or overlap-volume")
+            raise InputError("walls.material.model", "hertz with polygons",
+                             "linear, overlap-volume or mean-depth-potential")
+        if w.kind == "segment" and material.model == "mean-depth-potential":
+            raise InputError("walls.kind", "segment walls (polylines) with the mean-depth-potential law (its "
+                             "merged contacts over joints are not written yet)", "planes, slotted planes, cylinders "
+                             "or cones with mean-depth-potential; segments with linear or overlap-volume")
 
 
 def hertz_contact_time(mstar: float, rstar: float, estar: float, impact_velocity: float) -> float:

@@ -850,7 +850,8 @@ def polygon_wall_impact(restitution: float, model: str = "linear", sides: int = 
     """A regular polygon (circumradius ``size``/2) falls flat onto a plane wall, no gravity:
     restitution and contact duration (first touch to release of its lowest edge), with the
     undamped duration of a face-on contact, pi sqrt(m / k) (linear: F = k S / L = k delta;
-    overlap-volume: F = k_v depth L delta, so k = k_v depth L, L the edge length)."""
+    overlap-volume: F = k_v depth L delta, so k = k_v depth L, L the edge length;
+    mean-depth-potential: k, softened by the overlap's perimeter, H = L + delta)."""
     verts = regular_polygon(sides, 0.5 * size)
     bottom = float(-verts[:, 1].min())
     gap0 = 0.37 * impact_velocity * 1e-6
@@ -860,7 +861,7 @@ def polygon_wall_impact(restitution: float, model: str = "linear", sides: int = 
                              normal_damping=0.0)
     dem = DEM(p, mat, walls=[ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0))])
     edge = float(np.linalg.norm(verts[1] - verts[0]))
-    k = stiffness if model == "linear" else stiffness * p.depth * edge
+    k = stiffness * p.depth * edge if model == "overlap-volume" else stiffness
     t_face = math.pi * math.sqrt(float(dem.mass[0]) / k)
     dem.dt = t_face / steps_per_contact
     duration = _contact_duration(dem, lambda: p.position[0, 1] - bottom, 40 * steps_per_contact)
@@ -890,6 +891,41 @@ def polygon_pair_impact(restitution: float, size: float = 1e-3, impact_velocity:
     rel = p.velocity[1] - p.velocity[0]
     return {"restitution": float(rel[1] / impact_velocity), "sideways": float(rel[0] / impact_velocity),
             "spin_speed": float(np.abs(p.omega[:, 2]).max() * 0.5 * side / impact_velocity)}
+
+
+def polygon_ellipse_release(model: str = "mean-depth-potential", sides: int = 48, a: float = 1e-3, b: float = 0.5e-3,
+                            tilt_deg: float = 1.0, friction: float = 0.5, restitution: float = 0.3,
+                            stiffness: float = 1.0e3, duration: float = 1.0, g: float = 9.81) -> dict:
+    """An ellipse (semi-axes a > b) as its inscribed ``sides``-gon, released at rest on a plane
+    floor with its long axis ``tilt_deg`` off the floor, just touching: it rocks down onto its
+    flat side and must come to rest there. The release's potential energy m g (h(tilt) - h(0)),
+    h(phi) = sqrt(a^2 sin^2 phi + b^2 cos^2 phi) the centroid's height over the floor, bounds its
+    kinetic energy; a law that is not conservative can pump a rocking many-sided polygon (its
+    contact crosses corners all the time). Returns the largest kinetic energy after release over
+    that bound, the largest spin, and the kinetic energy and spin at the end."""
+    ang = 2.0 * math.pi * np.arange(sides) / sides
+    verts = np.column_stack([a * np.cos(ang), b * np.sin(ang)])
+    t = math.radians(tilt_deg)
+    p = _polygon_particles([[0.0, 0.0, 0.0]], verts, GLASS["density"], angle=t)
+    # on the floor: the lowest vertex just touching
+    c, s_ = math.cos(t), math.sin(t)
+    lowest = float((verts[:, 0] * s_ + verts[:, 1] * c).min())
+    p.position[0, 1] = -lowest
+    mat = ct.ContactMaterial(model=model, normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    dem = DEM(p, mat, walls=[ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0))], gravity=(0.0, -g, 0.0))
+    m = float(dem.mass[0])
+    bound = m * g * (math.sqrt((a * s_) ** 2 + (b * c) ** 2) - b)
+    record = []
+
+    def sample(d):
+        record.append((d.time, d.kinetic_energy(), float(p.omega[0, 2])))
+        return False
+
+    dem.run(duration, chunk=max(1, int(duration / dem.dt / 2000)), callback=sample)
+    r = np.array(record)
+    return {"largest_kinetic_over_release": float(r[:, 1].max() / bound), "largest_spin": float(np.abs(r[:, 2]).max()),
+            "final_kinetic_over_release": float(r[-1, 1] / bound), "final_spin": float(r[-1, 2]),
+            "release_energy": bound, "steps": dem.steps}
 
 
 def block_on_tilted_floor(width: float, height: float, tilt_deg: float, friction: float, duration: float = 0.3,
@@ -927,11 +963,14 @@ def block_on_tilted_floor(width: float, height: float, tilt_deg: float, friction
 
 
 def polygon_cluster(count: int = 36, restitution: float = 1.0, friction: float = 0.0, vertices: int = 7,
-                    size: float = 1e-3, speed: float = 0.1, duration: float = 0.05, seed: int = 3) -> dict:
+                    size: float = 1e-3, speed: float = 0.1, duration: float = 0.05, seed: int = 3,
+                    model: str = "linear", dt_fraction: float | None = None, stiffness: float = 1.0e3) -> dict:
     """Irregular convex polygons (hulls of random points on a circle) on a square lattice with
     random velocities, no walls: an isolated system, so linear and angular momentum are
     conserved exactly by the pairwise forces (equal and opposite, through one point). Returns the
-    largest relative changes of momentum and angular momentum, and the energy change."""
+    largest relative changes of momentum and angular momentum, the energy change at the end and
+    the largest over the samples (every 50 steps), and the number of pair contacts begun.
+    ``dt_fraction``: the step as a fraction of the contact time (default the DEM's t_c/50)."""
     from scipy.spatial import ConvexHull
 
     rng = np.random.default_rng(seed)
@@ -948,8 +987,10 @@ def polygon_cluster(count: int = 36, restitution: float = 1.0, friction: float =
     p = _polygon_particles(pos, verts, GLASS["density"], angle=rng.uniform(0, 2 * math.pi, count))
     p.velocity[:, :2] = rng.normal(0.0, speed, (count, 2))
     p.omega[:, 2] = rng.normal(0.0, speed / size, count)
-    mat = ct.ContactMaterial(model="linear", normal_stiffness=1.0e3, restitution=restitution, friction=friction)
+    mat = ct.ContactMaterial(model=model, normal_stiffness=stiffness, restitution=restitution, friction=friction)
     dem = DEM(p, mat)
+    if dt_fraction is not None:
+        dem.dt = dt_fraction * dem.contact_time
     m = dem.mass
     inertia = p.inertia
 
@@ -964,21 +1005,22 @@ def polygon_cluster(count: int = 36, restitution: float = 1.0, friction: float =
 
     lin0, ang0, s_lin, s_ang = momenta()
     e0 = dem.kinetic_energy()
-    worst_lin = worst_ang = 0.0
+    worst_lin = worst_ang = worst_energy = 0.0
     contact_steps = 0
 
     def check(d):
-        nonlocal worst_lin, worst_ang, contact_steps
+        nonlocal worst_lin, worst_ang, worst_energy, contact_steps
         lin, ang, _, _ = momenta()
         worst_lin = max(worst_lin, float(np.linalg.norm(lin - lin0)) / s_lin)
         worst_ang = max(worst_ang, abs(ang - ang0) / s_ang)
+        worst_energy = max(worst_energy, abs(float(d.kinetic_energy() + d.energy[0] - e0)) / e0)
         contact_steps += int(d.stats_arr[0] > 0)
         return False
 
     dem.run(duration, chunk=50, callback=check)
     return {"momentum_change": worst_lin, "angular_momentum_change": worst_ang,
-            "energy_change": float(dem.kinetic_energy() + dem.energy[0] - e0) / e0, "steps": dem.steps,
-            "contact_samples": contact_steps, "particles": count}
+            "energy_change": float(dem.kinetic_energy() + dem.energy[0] - e0) / e0, "energy_drift": worst_energy,
+            "steps": dem.steps, "contact_samples": contact_steps, "particles": count}
 
 
 def squares_and_disks(squares, disks, side: float = 1e-3, radius: float = 5e-4, fixed_squares: bool = False):

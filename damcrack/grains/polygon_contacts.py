@@ -15,12 +15,30 @@ Dynamics, ch. 3), is used:
     alpha(e) sqrt(m* k_n) as for disks;
   - ``overlap-volume``: the report's Eq. 51, F_n = k_v V - d_v V v_n with V = S x slab depth
     (Tillemans & Herrmann's F = Y S / l is this law with Y / l = k_v x depth);
+  - ``mean-depth-potential``: a conservative form of the linear law. Its energy is
+    w = k_n delta^2 / 2 of the mean depth delta = S / H, H half the overlap's perimeter (for a
+    shallow face contact H = L + delta, so delta is the depth to first order), and its force on
+    i is -grad w, with the torque -dw/dtheta. Moving i rigidly changes S by the flux of the
+    motion through i's outline inside j; a closed curve's normals have no net sum or moment, so
+    each arc of that outline counts as its chord (one arc: grad S = -L n, no change when i turns
+    about the chord's midpoint). The perimeter changes where the crossings of the outlines slide
+    along them (:func:`_crossing_rates`). The force acts on its own line of action, shared by the
+    pair (equal and opposite forces). Half the perimeter rather than the chord: the farthest two
+    crossings jump where corners cutting into each other make four crossings and two of them
+    vanish, and the energy jumped with them (+6.8 % of a cluster's energy in one step); the
+    perimeter is continuous. A corner pressed into a face (S = delta_c^2 t, with t the corner's
+    spread) gets a mean depth below the linear law's S / L, and so a softer force, which is what
+    its energy allows; the linear law (at the centroid, on the chord) is not derived from a
+    potential, and an elastic cluster gains or loses a few per cent of its energy with it
+    (docs/dem.md). The dashpot is the linear law's, alpha(e) sqrt(m* k_n), along n at the force's
+    point. Not written for segment walls (polylines) yet;
   - Hertz has no meaning for flat faces and is refused;
 * v_n and the tangential slip are those of the two material points at the contact point
   (v + omega x r for each body), so rotation counts;
 * tangential force: the spring on the accumulated slip with the Coulomb cap of
   :mod:`damcrack.grains.contacts` (history per listed pair, kept across rebuilds);
-  k_t = ratio x k_n (linear) or ratio x k_v depth L (the volume law's tangent stiffness).
+  k_t = ratio x k_n (linear, mean-depth-potential) or ratio x k_v depth L (the volume law's
+  tangent stiffness).
 
 Plane walls (the 2D domain's sides) act on the part of the polygon beyond the wall line, with the
 wall's normal and the chord where the outline crosses the line. Cylinder walls along z are
@@ -67,8 +85,9 @@ def world_vertices(body_vertices, n_vertices, pos, theta, out):
 # The geometry works in one scratch array P (ROWS, >= max(na + nb + 1, 8)) addressed by row
 # number, so no array views are made in the pair loop (each view costs a reference count):
 # rows 0-1 polygon A (x, y), 2-3 polygon B, 4-7 the two clipping buffers, 8-9 the crossings,
-# 10-11 the edge flags of B and A.
-ROWS = 12
+# 10-11 the edge flags of B and A, 12-13 and 14-15 the directions of A's and B's outlines at
+# each crossing (for the gradients of the overlap, :func:`_crossing_rates`).
+ROWS = 16
 
 
 @njit(cache=True, inline="always")
@@ -156,33 +175,115 @@ def _edge_flags(P, row, n, flag_row, cx, cy, r, cull):
                                                       P[row, e], P[row + 1, e], cx, cy, r) else 1.0
 
 
-@njit(cache=True)
-def _chord(P, found, dx, dy):
+@njit(cache=True, inline="always")
+def _mean_depth_gradient(s, half_perimeter, sx, sy, st, px, py, pt):
+    """The gradient of w / k_n = delta^2 / 2, delta = S / H with H half the overlap's perimeter,
+    for a rigid motion of A (translation; turn about the reference point of S's gradient
+    (sx, sy, st) and of the perimeter's (px, py, pt)): delta (grad S - delta grad H) / H, and
+    delta^2 / 2 itself (qx, qy, qt, qe)."""
+    delta = s / half_perimeter
+    f = delta / half_perimeter
+    return (f * (sx - 0.5 * delta * px), f * (sy - 0.5 * delta * py), f * (st - 0.5 * delta * pt),
+            0.5 * delta * delta)
+
+
+@njit(cache=True, inline="always")
+def _crossing_rates(P, found, mx, my, exterior):
+    """How the overlap's area S and perimeter change under a rigid motion of A (translation;
+    turn about (mx, my)), from the crossings of the outlines (rows 8-9 of P) and the outlines'
+    directions there (rows 12-13 A's, 14-15 B's, each counter-clockwise round its body; with
+    ``exterior`` B is the outside of its outline, whose direction is then reversed):
+    (sx, sy, st, px, py, pt).
+
+    A moving with velocity V(x) sweeps its outline inside B, so dS/dt is the flux of V through
+    it. Each arc of A inside B runs from a crossing where A's outline enters B (v x u > 0) to one
+    where it leaves (sign sigma = -1, +1), and a closed curve's normals have no net sum or moment,
+    so the arc's flux is its chord's: grad S = (sum sigma d_y, -sum sigma d_x) and dS/dtheta =
+    -1/2 sum sigma |d|^2, d = X - m. A crossing X of A's edge (unit u) with B's (unit v) slides
+    along v at the rate (V(X) x u) / (v x u); there A's piece of the overlap's outline ends (or
+    starts) and B's piece starts (or ends), so the perimeter changes by
+    sigma (a (V x u) - V . u), a = (v . u - 1) / (v x u) (2D cross products)."""
+    sx = sy = st = px = py = pt = 0.0
+    sense = -1.0 if exterior else 1.0
+    for k in range(min(found, 8)):
+        ux, uy = P[12, k], P[13, k]
+        vx, vy = sense * P[14, k], sense * P[15, k]
+        lu = math.sqrt(ux * ux + uy * uy)
+        lv = math.sqrt(vx * vx + vy * vy)
+        if lu == 0.0 or lv == 0.0:
+            continue
+        ux /= lu
+        uy /= lu
+        vx /= lv
+        vy /= lv
+        sin = vx * uy - vy * ux
+        if sin == 0.0:
+            continue
+        sigma = -1.0 if sin > 0.0 else 1.0
+        a = (vx * ux + vy * uy - 1.0) / sin
+        dx = P[8, k] - mx
+        dy = P[9, k] - my
+        sx += sigma * dy
+        sy -= sigma * dx
+        st -= 0.5 * sigma * (dx * dx + dy * dy)
+        px += sigma * (a * uy - ux)
+        py += sigma * (-a * ux - uy)
+        pt += sigma * (-a * (dx * ux + dy * uy) - (dx * uy - dy * ux))
+    return sx, sy, st, px, py, pt
+
+
+@njit(cache=True, inline="always")
+def _chord(P, found, dx, dy, exterior, rates):
     """The two crossings of the outlines (rows 8-9 of P, at most 8 stored) farthest apart (two,
-    for a shallow contact of convex outlines): (L, nx, ny), the chord's length and the unit normal
-    perpendicular to it on the side of (dx, dy); L = 0 without two distinct crossings."""
+    for a shallow contact of convex outlines): (L, nx, ny, mx, my, sx, sy, st, px, py, pt), the
+    chord's length, the unit normal perpendicular to it on the side of (dx, dy), the chord's
+    midpoint m, and the gradients of the overlap's area and perimeter for a rigid motion of A
+    (translation; turn about m; :func:`_crossing_rates`); L = 0 without two distinct crossings.
+    Convex outlines cross twice in a shallow contact, and four times or more where corners cut
+    into each other; the gradients take every stored crossing."""
     best = -1.0
-    p1x = p1y = p2x = p2y = 0.0
-    for p in range(min(found, 8)):
-        for q in range(p + 1, min(found, 8)):
+    i1 = i2 = 0
+    stored = min(found, 8)
+    for p in range(stored):
+        for q in range(p + 1, stored):
             d2 = (P[8, p] - P[8, q]) ** 2 + (P[9, p] - P[9, q]) ** 2
             if d2 > best:
                 best = d2
-                p1x, p1y, p2x, p2y = P[8, p], P[9, p], P[8, q], P[9, q]
+                i1, i2 = p, q
     if best <= 0.0:
-        return 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    p1x, p1y, p2x, p2y = P[8, i1], P[9, i1], P[8, i2], P[9, i2]
     chord = math.sqrt(best)
     nx = -(p2y - p1y) / chord
     ny = (p2x - p1x) / chord
     if nx * dx + ny * dy < 0.0:
         nx = -nx
         ny = -ny
-    return chord, nx, ny
+    mx = 0.5 * (p1x + p2x)
+    my = 0.5 * (p1y + p2y)
+    if not rates:
+        return chord, nx, ny, mx, my, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    sx, sy, st, px, py, pt = _crossing_rates(P, found, mx, my, exterior)
+    return chord, nx, ny, mx, my, sx, sy, st, px, py, pt
+
+
+@njit(cache=True, inline="always")
+def _perimeter(P, r, n):
+    """Perimeter of polygon (P[r], P[r + 1])[:n]."""
+    total = 0.0
+    for k in range(n):
+        k1 = k + 1 if k + 1 < n else 0
+        total += math.sqrt((P[r, k1] - P[r, k]) ** 2 + (P[r + 1, k1] - P[r + 1, k]) ** 2)
+    return total
 
 
 @njit(cache=True)
-def _overlap(P, na, nb, dx, dy, acx, acy, ar, bcx, bcy, br):
-    """:func:`polygon_overlap` on A = rows 0-1 and B = rows 2-3 of the scratch P."""
+def _overlap(P, na, nb, dx, dy, acx, acy, ar, bcx, bcy, br, rates):
+    """:func:`polygon_overlap` on A = rows 0-1 and B = rows 2-3 of the scratch P, with the chord's
+    midpoint (mx, my) and the gradient (qx, qy, qt) of delta^2 / 2, delta = S / H with H half the
+    overlap's perimeter, for a rigid motion of A (translation; turn about the midpoint;
+    :func:`_chord`, :func:`_mean_depth_gradient`) appended (the centroid and zeros where there is
+    no chord)."""
     cull = ar >= 0.0 and br >= 0.0
     _edge_flags(P, 2, nb, 10, acx, acy, ar, cull)
     m = na
@@ -195,10 +296,10 @@ def _overlap(P, na, nb, dx, dy, acx, acy, ar, bcx, bcy, br):
         m = _clip(P, src, m, P[2, e], P[3, e], P[2, e1] - P[2, e], P[3, e1] - P[3, e], dst)
         src = dst
         if m == 0:
-            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     s, cx, cy = _area_centroid(P, src, m)
     if s <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     _edge_flags(P, 0, na, 11, bcx, bcy, br, cull)  # A's flags only now: most listed pairs do not overlap
     # crossings of the outlines: edge a of A against edge b of B, parameters half-open [0, 1) so
     # a crossing at a vertex is counted once; an edge whose line misses the other's circle
@@ -233,17 +334,25 @@ def _overlap(P, na, nb, dx, dy, acx, acy, ar, bcx, bcy, br):
                     t = tn / den
                     P[8, found] = P[0, a] + t * ux
                     P[9, found] = P[1, a] + t * uy
+                    if rates:
+                        P[12, found] = ux
+                        P[13, found] = uy
+                        P[14, found] = vx
+                        P[15, found] = vy
                 found += 1
-    chord, nx, ny = _chord(P, found, dx, dy)
+    chord, nx, ny, mx, my, sx, sy, st, px, py, pt = _chord(P, found, dx, dy, False, rates)
     if chord > 0.0:
-        return s, cx, cy, nx, ny, chord, found
+        if not rates:
+            return s, cx, cy, nx, ny, chord, found, mx, my, 0.0, 0.0, 0.0, 0.0
+        qx, qy, qt, qe = _mean_depth_gradient(s, 0.5 * _perimeter(P, src, m), sx, sy, st, px, py, pt)
+        return s, cx, cy, nx, ny, chord, found, mx, my, qx, qy, qt, qe
     dd = math.sqrt(dx * dx + dy * dy)
     if dd == 0.0:
         nx, ny = 1.0, 0.0
     else:
         nx, ny = dx / dd, dy / dd
     width = _width_across(P, src, m, nx, ny)
-    return s, cx, cy, nx, ny, max(width, 1e-300), found
+    return s, cx, cy, nx, ny, max(width, 1e-300), found, cx, cy, 0.0, 0.0, 0.0, 0.0
 
 
 @njit(cache=True)
@@ -263,14 +372,19 @@ def polygon_overlap(ax, ay, na, bx, by, nb, dx, dy, buf, acx=0.0, acy=0.0, ar=-1
     for k in range(nb):
         buf[2, k] = bx[k]
         buf[3, k] = by[k]
-    return _overlap(buf, na, nb, dx, dy, acx, acy, ar, bcx, bcy, br)
+    s, cx, cy, nx, ny, chord, found, _, _, _, _, _, _ = _overlap(buf, na, nb, dx, dy, acx, acy, ar, bcx, bcy, br, False)
+    return s, cx, cy, nx, ny, chord, found
 
 
 @njit(cache=True)
-def _circle_polygon(P, row, n, ccx, ccy, r, dx, dy):
+def _circle_polygon(P, row, n, ccx, ccy, r, dx, dy, disk_is_a, exterior, rates):
     """Overlap of the disk (ccx, ccy, r) with the convex counter-clockwise polygon in rows
-    (row, row + 1)[:n] of the scratch P: (S, cx, cy, nx, ny, L, crossings) as :func:`_overlap`
-    gives them, with the normal perpendicular to the chord on the side of (dx, dy).
+    (row, row + 1)[:n] of the scratch P: (S, cx, cy, nx, ny, L, crossings, mx, my, sx, sy, st, px,
+    py, pt, inside, arc), the normal perpendicular to the chord on the side of (dx, dy), (mx, my)
+    the chord's midpoint, the gradients of the area and the perimeter of the overlap for a rigid
+    motion of the disk (``disk_is_a``) or of the polygon (:func:`_chord`; with ``exterior``, of the
+    polygon's part outside the circle), the length of the polygon's outline inside the circle and
+    of the circle's inside the polygon.
 
     S and the first moment are sums over the polygon's edges of the signed intersection of the
     disk with the triangle (centre, v_k, v_k+1): a part of the edge inside the circle adds the
@@ -282,6 +396,8 @@ def _circle_polygon(P, row, n, ccx, ccy, r, dx, dy):
     area = 0.0
     mx = 0.0
     my = 0.0
+    inside_length = 0.0
+    arc = 0.0
     r2 = r * r
     found = 0
     for k in range(n):
@@ -307,6 +423,14 @@ def _circle_polygon(P, row, n, ccx, ccy, r, dx, dy):
                     if found < 8:
                         P[8, found] = ccx + ax + t * ex
                         P[9, found] = ccy + ay + t * ey
+                        if rates:
+                            # the circle's tangent there, and the edge's direction
+                            a_row = 12 if disk_is_a else 14
+                            b_row = 14 if disk_is_a else 12
+                            P[a_row, found] = -(ay + t * ey)
+                            P[a_row + 1, found] = ax + t * ex
+                            P[b_row, found] = ex
+                            P[b_row + 1, found] = ey
                     found += 1
         # the edge's pieces between 0, the crossings inside (0, 1), and 1
         ta = 0.0
@@ -328,19 +452,21 @@ def _circle_polygon(P, row, n, ccx, ccy, r, dx, dy):
                 area += 0.5 * cr
                 mx += cr * (px + qx) / 6.0
                 my += cr * (py + qy) / 6.0
+                inside_length += math.sqrt((qx - px) ** 2 + (qy - py) ** 2)
             else:
                 lp = math.sqrt(px * px + py * py)
                 lq = math.sqrt(qx * qx + qy * qy)
                 if lp > 0.0 and lq > 0.0:
                     theta = math.atan2(cr, px * qx + py * qy)
                     area += 0.5 * r2 * theta
+                    arc += r * theta
                     mx += r2 * r / 3.0 * (qy / lq - py / lp)
                     my += r2 * r / 3.0 * (px / lp - qx / lq)
             ta = tb
             if ta >= 1.0:
                 break
     if area <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     if found == 0:
         # no crossing: the disk inside the polygon, the polygon inside the disk, or apart, where
         # the sum above is round-off (~1e-16 r^2), not an overlap
@@ -355,17 +481,17 @@ def _circle_polygon(P, row, n, ccx, ccy, r, dx, dy):
         vx = P[row, 0] - ccx
         vy = P[row + 1, 0] - ccy
         if not inside and vx * vx + vy * vy > r2:
-            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     cx = ccx + mx / area
     cy = ccy + my / area
-    chord, nx, ny = _chord(P, found, dx, dy)
+    chord, nx, ny, hx, hy, sx, sy, st, gx, gy, gt = _chord(P, found, dx, dy, exterior, rates)
     if chord > 0.0:
-        return area, cx, cy, nx, ny, chord, found
+        return area, cx, cy, nx, ny, chord, found, hx, hy, sx, sy, st, gx, gy, gt, inside_length, arc
     # one outline inside the other (a deep overlap): along the centres, across the disk
     dd = math.sqrt(dx * dx + dy * dy)
     if dd == 0.0:
-        return area, cx, cy, 1.0, 0.0, 2.0 * r, found
-    return area, cx, cy, dx / dd, dy / dd, 2.0 * r, found
+        return area, cx, cy, 1.0, 0.0, 2.0 * r, found, cx, cy, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    return area, cx, cy, dx / dd, dy / dd, 2.0 * r, found, cx, cy, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
 @njit(cache=True)
@@ -376,7 +502,9 @@ def circle_polygon_overlap(ccx, ccy, r, px, py, n, dx, dy, buf):
     for k in range(n):
         buf[2, k] = px[k]
         buf[3, k] = py[k]
-    return _circle_polygon(buf, 2, n, ccx, ccy, r, dx, dy)
+    s, cx, cy, nx, ny, chord, found, _, _, _, _, _, _, _, _, _, _ = _circle_polygon(buf, 2, n, ccx, ccy, r, dx, dy,
+                                                                                 True, False, False)
+    return s, cx, cy, nx, ny, chord, found
 
 
 @njit(cache=True)
@@ -398,6 +526,21 @@ def lens_overlap(d, ri, rj):
 
 
 @njit(cache=True)
+def lens_rates(d, ri, rj, aj, chord):
+    """Half the lens's perimeter H and its rate dH/dd for two circles (radii ri, rj, centres d
+    apart, the chord aj from j's centre; :func:`lens_overlap`): H = ri alpha_i + rj alpha_j with
+    cos alpha_i = ai / ri, ai = d - aj; the chord's half-length h = L / 2 and dai/dd = aj / d,
+    daj/dd = ai / d give dH/dd = -(ri aj + rj ai) / (d h). (The area's rate is -L.) (0, 0) where
+    one circle holds the other or they are apart."""
+    if chord <= 0.0 or d <= abs(ri - rj) or d >= ri + rj:
+        return 0.0, 0.0
+    ai = d - aj
+    h = 0.5 * chord
+    half = ri * math.acos(min(max(ai / ri, -1.0), 1.0)) + rj * math.acos(min(max(aj / rj, -1.0), 1.0))
+    return half, -(ri * aj + rj * ai) / (d * h)
+
+
+@njit(cache=True)
 def disk_wall_overlap(px, py, r, wx, wy, nwx, nwy):
     """Part of the disk (px, py, r) beyond the wall line through (wx, wy) with unit normal
     (nwx, nwy) into the granular side: (S, h, L), the circular segment's area, the centre's
@@ -412,22 +555,26 @@ def disk_wall_overlap(px, py, r, wx, wy, nwx, nwy):
 
 
 @njit(cache=True)
-def _wall(P, n, wx, wy, nwx, nwy):
-    """:func:`wall_overlap` on the polygon in rows 0-1 of the scratch P."""
+def _wall(P, n, wx, wy, nwx, nwy, rates):
+    """:func:`wall_overlap` on the polygon in rows 0-1 of the scratch P, with the chord's midpoint
+    (mx, my) on the line and the gradient (qx, qy, qt) of delta^2 / 2 (:func:`_overlap`) for a rigid
+    motion of the polygon appended (the centroid and zeros where the outline does not cross the
+    line twice)."""
     inside = True
     for k in range(n):
         if (P[0, k] - wx) * nwx + (P[1, k] - wy) * nwy < 0.0:
             inside = False
             break
     if inside:
-        return 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     # keep where (x - w) . n <= 0: the left side of the direction (-n_y, n_x)
     m = _clip(P, 0, n, wx, wy, -nwy, nwx, 4)
     s, cx, cy = _area_centroid(P, 4, m)
     if s <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     lo = 1e300
     hi = -1e300
+    lux = luy = hux = huy = 0.0  # the outline's directions at the two ends
     cross = 0
     x0 = P[0, n - 1]
     y0 = P[1, n - 1]
@@ -439,15 +586,35 @@ def _wall(P, n, wx, wy, nwx, nwy):
         if (s0 >= 0.0) != (s1 >= 0.0):
             t = s0 / (s0 - s1)
             a = -nwy * (x0 + t * (x1 - x0)) + nwx * (y0 + t * (y1 - y0))
-            lo = min(lo, a)
-            hi = max(hi, a)
+            if a < lo:
+                lo = a
+                lux, luy = x1 - x0, y1 - y0
+            if a > hi:
+                hi = a
+                hux, huy = x1 - x0, y1 - y0
             cross += 1
         s0 = s1
         x0 = x1
         y0 = y1
+    if cross >= 2 and hi > lo and not rates:
+        a = 0.5 * (lo + hi)
+        c = wx * nwx + wy * nwy
+        return s, cx, cy, hi - lo, c * nwx - a * nwy, c * nwy + a * nwx, 0.0, 0.0, 0.0, 0.0
     if cross >= 2 and hi > lo:
-        return s, cx, cy, hi - lo
-    return s, cx, cy, max(_width_across(P, 4, m, nwx, nwy), 1e-300)
+        # the ends and the midpoint: tangent coordinates along (-n_y, n_x), on the line; the wall's
+        # solid (B) runs along (-n_y, n_x) with its inside on the left
+        c = wx * nwx + wy * nwy
+        for e, (a, ux, uy) in enumerate(((lo, lux, luy), (hi, hux, huy))):
+            P[8, e] = c * nwx - a * nwy
+            P[9, e] = c * nwy + a * nwx
+            P[12, e], P[13, e], P[14, e], P[15, e] = ux, uy, -nwy, nwx
+        a = 0.5 * (lo + hi)
+        mx = c * nwx - a * nwy
+        my = c * nwy + a * nwx
+        sx, sy, st, px, py, pt = _crossing_rates(P, 2, mx, my, False)
+        qx, qy, qt, qe = _mean_depth_gradient(s, 0.5 * _perimeter(P, 4, m), sx, sy, st, px, py, pt)
+        return s, cx, cy, hi - lo, mx, my, qx, qy, qt, qe
+    return s, cx, cy, max(_width_across(P, 4, m, nwx, nwy), 1e-300), cx, cy, 0.0, 0.0, 0.0, 0.0
 
 
 @njit(cache=True)
@@ -459,14 +626,16 @@ def wall_overlap(px, py, n, wx, wy, nwx, nwy, buf):
     for k in range(n):
         buf[0, k] = px[k]
         buf[1, k] = py[k]
-    return _wall(buf, n, wx, wy, nwx, nwy)
+    s, cx, cy, chord, _, _, _, _, _, _ = _wall(buf, n, wx, wy, nwx, nwy, False)
+    return s, cx, cy, chord
 
 
 @njit(cache=True)
-def _cylinder(P, n, ccx, ccy, R, inside, pcx, pcy):
+def _cylinder(P, n, ccx, ccy, R, inside, pcx, pcy, rates):
     """A cylinder wall along z (a circle of radius R about (ccx, ccy) in the plane) on the polygon
-    in rows 0-1 of the scratch P, centroid (pcx, pcy): (S, cx, cy, nx, ny, L), the overlap's area
-    and centroid, the unit normal of the force on the polygon and the chord.
+    in rows 0-1 of the scratch P, centroid (pcx, pcy): (S, cx, cy, nx, ny, L, mx, my, qx, qy, qt),
+    the overlap's area and centroid, the unit normal of the force on the polygon, the chord, its
+    midpoint and the gradient of delta^2 / 2 (:func:`_overlap`) for a rigid motion of the polygon.
 
     * Outside (a post, ``inside`` False): the polygon's intersection with the disk
       (:func:`_circle_polygon`), the normal perpendicular to the chord on the polygon's side.
@@ -476,8 +645,12 @@ def _cylinder(P, n, ccx, ccy, R, inside, pcx, pcy):
       With no crossing and the polygon wholly outside, all of it overlaps (the normal towards
       the centre, L its width across)."""
     if not inside:
-        s, cx, cy, nx, ny, chord, _ = _circle_polygon(P, 0, n, ccx, ccy, R, pcx - ccx, pcy - ccy)
-        return s, cx, cy, nx, ny, chord
+        s, cx, cy, nx, ny, chord, found, mx, my, sx, sy, st, px, py, pt, lin, arc = _circle_polygon(
+            P, 0, n, ccx, ccy, R, pcx - ccx, pcy - ccy, False, False, rates)
+        if found < 2 or chord <= 0.0 or not rates:
+            return s, cx, cy, nx, ny, chord, mx, my, 0.0, 0.0, 0.0, 0.0
+        qx, qy, qt, qe = _mean_depth_gradient(s, 0.5 * (lin + arc), sx, sy, st, px, py, pt)
+        return s, cx, cy, nx, ny, chord, mx, my, qx, qy, qt, qe
     R2 = R * R
     all_in = True
     for k in range(n):
@@ -487,16 +660,23 @@ def _cylinder(P, n, ccx, ccy, R, inside, pcx, pcy):
             all_in = False
             break
     if all_in:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    s_in, icx, icy, nx, ny, chord, found = _circle_polygon(P, 0, n, ccx, ccy, R, ccx - pcx, ccy - pcy)
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    # the crossings' rates for the polygon's part outside the circle (the drum's solid)
+    s_in, icx, icy, nx, ny, chord, found, mx, my, sx, sy, st, px, py, pt, lin, arc = _circle_polygon(
+        P, 0, n, ccx, ccy, R, ccx - pcx, ccy - pcy, False, True, rates)
     area, acx, acy = _area_centroid(P, 0, n)
     s = area - s_in
     if s <= 0.0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     cx = ccx + (area * (acx - ccx) - s_in * (icx - ccx)) / s if s_in > 0.0 else acx
     cy = ccy + (area * (acy - ccy) - s_in * (icy - ccy)) / s if s_in > 0.0 else acy
+    if found >= 2 and chord > 0.0 and not rates:
+        return s, cx, cy, nx, ny, chord, mx, my, 0.0, 0.0, 0.0, 0.0
     if found >= 2 and chord > 0.0:
-        return s, cx, cy, nx, ny, chord
+        # perimeter: the polygon's outline outside the circle and the circle's inside the polygon
+        half = 0.5 * (_perimeter(P, 0, n) - lin + arc)
+        qx, qy, qt, qe = _mean_depth_gradient(s, half, sx, sy, st, px, py, pt)
+        return s, cx, cy, nx, ny, chord, mx, my, qx, qy, qt, qe
     dx = ccx - cx
     dy = ccy - cy
     dd = math.sqrt(dx * dx + dy * dy)
@@ -505,17 +685,17 @@ def _cylinder(P, n, ccx, ccy, R, inside, pcx, pcy):
     nx = dx / dd
     ny = dy / dd
     width = _width_across(P, 0, n, nx, ny) if s_in == 0.0 else 2.0 * R
-    return s, cx, cy, nx, ny, max(width, 1e-300)
+    return s, cx, cy, nx, ny, max(width, 1e-300), cx, cy, 0.0, 0.0, 0.0, 0.0
 
 
 @njit(cache=True)
-def _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, ccw, bcx, bcy, br, rdx, rdy):
+def _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, ccw, bcx, bcy, br, rdx, rdy, rates):
     """A wall's solid part behind the segment from E = (ex, ey) to F = (fx, fy), whose normal
     (nwx, nwy) points towards the grains: the convex quadrilateral E, E - far n, F - far n, F
     (rows 2-3 of P; ``ccw`` says that this order is counter-clockwise, else it is reversed),
     against the polygon in rows 0-1 (n vertices; n = 0: a disk of ``radius`` at (px, py)): (S, cx,
-    cy, nx, ny, L) by the polygons' overlap (:func:`_overlap`, or :func:`_circle_polygon` for a
-    disk). (bcx, bcy, br): a circle holding the quadrilateral, for the edge culling. The normal is
+    cy, nx, ny, L, mx, my, qx, qy, qt) by the polygons' overlap (:func:`_overlap`, or
+    :func:`_circle_polygon` for a disk). (bcx, bcy, br): a circle holding the quadrilateral, for the edge culling. The normal is
     perpendicular to the chord where the outlines cross, on the side of (rdx, rdy): a grain on the
     face gets the wall's normal, one pressed against the end E a tilted one."""
     if ccw:
@@ -528,24 +708,29 @@ def _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, ccw, bcx, bc
         P[2, 1], P[3, 1] = fx - far * nwx, fy - far * nwy
         P[2, 2], P[3, 2] = ex - far * nwx, ey - far * nwy
         P[2, 3], P[3, 3] = ex, ey
-    return _quad_overlap(P, n, px, py, radius, bcx, bcy, br, rdx, rdy)
+    return _quad_overlap(P, n, px, py, radius, bcx, bcy, br, rdx, rdy, rates)
 
 
 @njit(cache=True)
-def _quad_overlap(P, n, px, py, radius, bcx, bcy, br, rdx, rdy):
+def _quad_overlap(P, n, px, py, radius, bcx, bcy, br, rdx, rdy, rates):
     """The overlap of the polygon in rows 0-1 (n vertices; n = 0: a disk of ``radius`` at (px,
-    py)) with the counter-clockwise quadrilateral in rows 2-3: (S, cx, cy, nx, ny, L), the normal
-    perpendicular to the chord on the side of (rdx, rdy); (bcx, bcy, br) a circle holding the
-    quadrilateral."""
+    py)) with the counter-clockwise quadrilateral in rows 2-3: (S, cx, cy, nx, ny, L, mx, my, qx, qy,
+    qt), the normal perpendicular to the chord on the side of (rdx, rdy), (mx, my) the chord's
+    midpoint and (qx, qy, qt) the gradient of the mean depth's delta^2 / 2 for a rigid motion of the
+    grain; (bcx, bcy, br) a circle holding the quadrilateral."""
     if n == 0:
-        s, cx, cy, nx, ny, chord, _ = _circle_polygon(P, 2, 4, px, py, radius, rdx, rdy)
-        return s, cx, cy, nx, ny, chord
-    s, cx, cy, nx, ny, chord, _ = _overlap(P, n, 4, rdx, rdy, px, py, radius, bcx, bcy, br)
-    return s, cx, cy, nx, ny, chord
+        s, cx, cy, nx, ny, chord, found, mx, my, sx, sy, st, gx, gy, gt, lin, arc = _circle_polygon(
+            P, 2, 4, px, py, radius, rdx, rdy, True, False, rates)
+        if found < 2 or chord <= 0.0 or not rates:
+            return s, cx, cy, nx, ny, chord, mx, my, 0.0, 0.0, 0.0, 0.0
+        qx, qy, qt, qe = _mean_depth_gradient(s, 0.5 * (lin + arc), sx, sy, st, gx, gy, gt)
+        return s, cx, cy, nx, ny, chord, mx, my, qx, qy, qt, qe
+    s, cx, cy, nx, ny, chord, _, mx, my, qx, qy, qt, qe = _overlap(P, n, 4, rdx, rdy, px, py, radius, bcx, bcy, br, rates)
+    return s, cx, cy, nx, ny, chord, mx, my, qx, qy, qt, qe
 
 
 @njit(cache=True)
-def _slot_piece(P, n, px, py, radius, walls, w, side, far):
+def _slot_piece(P, n, px, py, radius, walls, w, side, far, rates):
     """The wall part on one ``side`` (-1, +1 along the tangent (n_y, -n_x)) of a plane wall's slot
     (``walls[w]``: point = the slot's centre, half-width = the hole radius), as the convex
     quadrilateral beyond the line from the slot's edge out to ``far`` (:func:`_ray_piece`), the
@@ -557,7 +742,7 @@ def _slot_piece(P, n, px, py, radius, walls, w, side, far):
     fx = wx + side * far * tx
     fy = wy + side * far * ty
     return _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, side > 0, wx, wy, 2.0 * far, px - ex,
-                      py - ey)
+                      py - ey, rates)
 
 
 @njit(cache=True)
@@ -578,7 +763,7 @@ def _cone_line(walls, w, side):
 
 
 @njit(cache=True)
-def _cone_piece(P, n, px, py, radius, walls, w, side, far):
+def _cone_piece(P, n, px, py, radius, walls, w, side, far, rates):
     """The solid part behind one side of a cone wall in the plane (:func:`_cone_line`), from
     axial distance z_min to z_max (or ``far`` beyond z_min), ``far`` deep: :func:`_ray_piece`.
     A truncated cone (z_min > 0) leaves an orifice of half-width z_min tan a between the sides;
@@ -595,7 +780,7 @@ def _cone_piece(P, n, px, py, radius, walls, w, side, far):
     fy = ey + length * (uy + ta * qy)
     ccw = (fx - ex) * nwy - (fy - ey) * nwx > 0.0
     reach = length * math.sqrt(1.0 + ta * ta) + far
-    return _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, ccw, ex, ey, 2.0 * reach, nwx, nwy)
+    return _ray_piece(P, n, px, py, radius, ex, ey, fx, fy, nwx, nwy, far, ccw, ex, ey, 2.0 * reach, nwx, nwy, rates)
 
 
 @njit(cache=True)
@@ -660,8 +845,8 @@ def _segment_piece(P, n, px, py, radius, walls, w, far):
     length = math.sqrt(tx * tx + ty * ty)
     reach = 0.5 * length + depth * (math.sqrt(walls[w, 7] ** 2 + walls[w, 8] ** 2)
                                     + math.sqrt(walls[w, 9] ** 2 + walls[w, 10] ** 2))
-    s, cx, cy, nx, ny, chord = _quad_overlap(P, n, px, py, radius, 0.5 * (ex + fx), 0.5 * (ey + fy), reach, nwx,
-                                             nwy)
+    s, cx, cy, nx, ny, chord, _, _, _, _, _, _ = _quad_overlap(P, n, px, py, radius, 0.5 * (ex + fx),
+                                                               0.5 * (ey + fy), reach, nwx, nwy, False)
     along = chord
     if s > 0.0:
         tx /= length
@@ -718,7 +903,8 @@ def slotted_wall_overlap(px, py, n, cx0, cy0, radius, wall, side, far, buf):
         buf[0, k] = px[k]
         buf[1, k] = py[k]
     walls = wall.reshape(1, -1)
-    return _slot_piece(buf, n, cx0, cy0, radius, walls, 0, side, far)
+    s, cx, cy, nx, ny, chord, _, _, _, _, _, _ = _slot_piece(buf, n, cx0, cy0, radius, walls, 0, side, far, False)
+    return s, cx, cy, nx, ny, chord
 
 
 @njit(cache=True)
@@ -731,7 +917,8 @@ def cone_wall_overlap(px, py, n, cx0, cy0, radius, wall, side, far, buf):
         buf[0, k] = px[k]
         buf[1, k] = py[k]
     walls = wall.reshape(1, -1)
-    return _cone_piece(buf, n, cx0, cy0, radius, walls, 0, side, far)
+    s, cx, cy, nx, ny, chord, _, _, _, _, _, _ = _cone_piece(buf, n, cx0, cy0, radius, walls, 0, side, far, False)
+    return s, cx, cy, nx, ny, chord
 
 
 @njit(cache=True)
@@ -741,7 +928,8 @@ def cylinder_wall_overlap(px, py, n, ccx, ccy, R, inside, pcx, pcy, buf):
     for k in range(n):
         buf[0, k] = px[k]
         buf[1, k] = py[k]
-    return _cylinder(buf, n, ccx, ccy, R, inside, pcx, pcy)
+    s, cx, cy, nx, ny, chord, _, _, _, _, _, _ = _cylinder(buf, n, ccx, ccy, R, inside, pcx, pcy, False)
+    return s, cx, cy, nx, ny, chord
 
 
 @njit(cache=True)
@@ -771,13 +959,76 @@ def disk_cylinder_overlap(px, py, r, ccx, ccy, R, inside):
 
 
 @njit(cache=True, inline="always")
+def _potential_force(prm, s, chord, nx, ny, rix, riy, rjx, rjy, vix, viy, wi, vjx, vjy, wj, mstar, hist, k, dt, gx,
+                     gy, gt, ge):
+    """:func:`polygon_force` of the mean-depth-potential law, w = k_n delta^2 / 2 with delta = S / H;
+    (gx, gy, gt) is the gradient of delta^2 / 2 for a rigid motion of i (translation; turn about
+    the chord's midpoint m; :func:`_chord`), ge = delta^2 / 2 (0: no chord, where the linear law's
+    push k_n S / L along n stands in). The elastic force on i is -k_n (gx, gy) with the
+    torque -k_n gt about m; the point (r_i from i's centroid on entry: the midpoint) is moved
+    across onto that force's line of action. The dashpot (alpha(e) sqrt(m* k_n)) and the
+    tangential spring act along n and its tangent at that point, as in the linear law. No force
+    where the total normal part would pull."""
+    kn = prm[ct.P_STIFF]
+    if ge > 0.0:
+        delta = math.sqrt(2.0 * ge)
+    else:
+        # no chord (one outline inside the other, or edges that coincide): the linear law's push
+        delta = s / chord
+        gx = -delta * nx
+        gy = -delta * ny
+    fex = -kn * gx
+    fey = -kn * gy
+    fe = math.sqrt(fex * fex + fey * fey)
+    if fe > 0.0:
+        # onto the line of action: (p - m) x F = T_m = -k_n gt, p - m = shift (-F_y, F_x)
+        shift = kn * gt / (fe * fe)
+        rix -= shift * fey
+        riy += shift * fex
+        rjx -= shift * fey
+        rjy += shift * fex
+    vcx = (vix - wi * riy) - (vjx - wj * rjy)
+    vcy = (viy + wi * rix) - (vjy + wj * rjx)
+    vn = vcx * nx + vcy * ny
+    vtx = vcx - vn * nx
+    vty = vcy - vn * ny
+    gamma_n = prm[ct.P_ALPHA] * math.sqrt(mstar * kn)
+    if dt > 0.0 and vn < 0.0 and delta < -vn * dt:
+        gamma_n *= 0.5 + delta / (-vn * dt)
+    fn = fex * nx + fey * ny - gamma_n * vn
+    if fn <= 0.0:
+        fn = 0.0
+        fex = fey = 0.0
+    else:
+        fex -= gamma_n * vn * nx
+        fey -= gamma_n * vn * ny
+    kt = prm[ct.P_SHEAR] * kn
+    gamma_t = prm[ct.P_TDAMP] * prm[ct.P_ALPHA] * math.sqrt(mstar * kt)
+    ftx, fty, _, hx, hy, hz = ct.tangential_spring(hist[k, 0], hist[k, 1], hist[k, 2], nx, ny, 0.0, vtx, vty, 0.0,
+                                                   kt, gamma_t, prm[ct.P_MU] * fn, prm[ct.P_MU] <= 0.0, dt)
+    hist[k, 0] = hx
+    hist[k, 1] = hy
+    hist[k, 2] = hz
+    epot = 0.5 * kn * delta * delta + 0.5 * kt * (hx * hx + hy * hy)
+    fx = fex + ftx
+    fy = fey + fty
+    return fx, fy, rix * fy - riy * fx, -(rjx * fy - rjy * fx), fn, epot, delta
+
+
+@njit(cache=True, inline="always")
 def polygon_force(prm, s, chord, cx, cy, nx, ny, rix, riy, rjx, rjy, vix, viy, wi, vjx, vjy, wj, mstar, hist, k,
-                  dt):
+                  dt, gx, gy, gt, ge):
     """Force on i (and torques on i and j) of one overlap: area ``s``, chord ``chord``, contact
     point (cx, cy) at ``r_i`` from i's centroid and ``r_j`` from j's (0 and v_j = w_j = 0 for a
-    wall), normal (nx, ny) from j to i. ``hist[k]``: tangential slip, updated in place.
-    Returns (Fx, Fy, T_i, T_j, F_n, elastic energy, mean depth)."""
+    wall), normal (nx, ny) from j to i. ``hist[k]``: tangential slip, updated in place. The
+    mean-depth-potential law takes the point at the chord's midpoint and (gx, gy, gt, ge), the
+    gradient of delta^2 / 2 for a rigid motion of i (translation; turn about the midpoint) and
+    delta^2 / 2 itself (:func:`_mean_depth_gradient`); the other laws ignore them. Returns (Fx,
+    Fy, T_i, T_j, F_n, elastic energy, mean depth)."""
     model = int(prm[ct.P_MODEL])
+    if model == ct.MEAN_DEPTH_POTENTIAL:
+        return _potential_force(prm, s, chord, nx, ny, rix, riy, rjx, rjy, vix, viy, wi, vjx, vjy, wj, mstar, hist,
+                                k, dt, gx, gy, gt, ge)
     depth = prm[ct.P_DEPTH]
     # velocities of the two material points at the contact point: v + omega e_z x r
     vcx = (vix - wi * riy) - (vjx - wj * rjy)
@@ -827,6 +1078,9 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
     contacts = 0
     worst = 0.0
     epot = 0.0
+    # the mean-depth-potential law acts at the chord's midpoint (with the chord's gradient, its
+    # force is -grad w), the others at the overlap's centroid
+    potential = int(prm[ct.P_MODEL]) == ct.MEAN_DEPTH_POTENTIAL
     for i in range(n):
         disk_i = nv[i] == 0  # a disk in a mixed set: no vertices, its radius
         for q in range(nv[i]):  # A = i for its whole row
@@ -844,6 +1098,7 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
             # j's image next to i
             xjx = pos[i, 0] - dx
             xjy = pos[i, 1] - dy
+            gx = gy = gt = ge = 0.0
             if disk_i and disk_j:
                 d = math.sqrt(dx * dx + dy * dy)
                 s, chord, aj = lens_overlap(d, radius[i], radius[j])
@@ -854,6 +1109,11 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
                 ny = dy / d
                 cx = xjx + aj * nx  # the chord's midpoint, on the line of centres
                 cy = xjy + aj * ny
+                if potential:
+                    half, rate = lens_rates(d, radius[i], radius[j], aj, chord)
+                    if half > 0.0:
+                        gx, gy, gt, ge = _mean_depth_gradient(s, half, -chord * nx, -chord * ny, 0.0, 2.0 * rate * nx,
+                                                          2.0 * rate * ny, 0.0)
             else:
                 if not disk_j:
                     sx = xjx - pos[j, 0]
@@ -861,21 +1121,29 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
                     for q in range(nv[j]):
                         buf[2, q] = wv[j, q, 0] + sx
                         buf[3, q] = wv[j, q, 1] + sy
-                if disk_i:
-                    s, cx, cy, nx, ny, chord, _ = _circle_polygon(buf, 2, nv[j], pos[i, 0], pos[i, 1], radius[i],
-                                                                  dx, dy)
-                    ox, oy = pos[i, 0], pos[i, 1]
-                elif disk_j:
-                    s, cx, cy, nx, ny, chord, _ = _circle_polygon(buf, 0, nv[i], xjx, xjy, radius[j], dx, dy)
-                    ox, oy = xjx, xjy
+                if disk_i or disk_j:
+                    if disk_i:
+                        s, cx, cy, nx, ny, chord, found, mx, my, asx, asy, ast, apx, apy, apt, lin, arc = \
+                            _circle_polygon(buf, 2, nv[j], pos[i, 0], pos[i, 1], radius[i], dx, dy, True, False, potential)
+                        ox, oy = pos[i, 0], pos[i, 1]
+                    else:
+                        s, cx, cy, nx, ny, chord, found, mx, my, asx, asy, ast, apx, apy, apt, lin, arc = \
+                            _circle_polygon(buf, 0, nv[i], xjx, xjy, radius[j], dx, dy, False, False, potential)
+                        ox, oy = xjx, xjy
+                    if potential and found >= 2 and s > 0.0 and chord > 0.0:
+                        gx, gy, gt, ge = _mean_depth_gradient(s, 0.5 * (lin + arc), asx, asy, ast, apx, apy, apt)
                 else:
-                    s, cx, cy, nx, ny, chord, _ = _overlap(buf, nv[i], nv[j], dx, dy, pos[i, 0], pos[i, 1],
-                                                           radius[i], xjx, xjy, radius[j])
+                    s, cx, cy, nx, ny, chord, _, mx, my, gx, gy, gt, ge = _overlap(
+                        buf, nv[i], nv[j], dx, dy, pos[i, 0], pos[i, 1], radius[i], xjx, xjy, radius[j], potential)
                     ox, oy = 0.0, 0.0
                 if s <= 0.0:
                     hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
                     continue
-                if disk_i or disk_j:
+                if potential:
+                    # at the midpoint; the force's own line (through a disk's centre) follows from
+                    # the gradient, see _potential_force
+                    cx, cy = mx, my
+                elif disk_i or disk_j:
                     # the force acts on the line through the disk's centre along the normal (a
                     # circle's chord is bisected by it): no torque on the disk from F_n
                     t = (cx - ox) * nx + (cy - oy) * ny
@@ -883,7 +1151,8 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
                     cy = oy + t * ny
             fx, fy, ti, tj, fn, ep, delta = polygon_force(
                 prm, s, chord, cx, cy, nx, ny, cx - pos[i, 0], cy - pos[i, 1], cx - xjx, cy - xjy,
-                vel[i, 0], vel[i, 1], omega[i, 2], vel[j, 0], vel[j, 1], omega[j, 2], 1.0 / im, hist, k, dt)
+                vel[i, 0], vel[i, 1], omega[i, 2], vel[j, 0], vel[j, 1], omega[j, 2], 1.0 / im, hist, k, dt,
+                gx, gy, gt, ge)
             epot += ep
             force[i, 0] += fx
             force[i, 1] += fy
@@ -900,13 +1169,14 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
 
 
 @njit(cache=True)
-def _wall_contact(prm, s, chord, cx, cy, nx, ny, i, pos, vel, omega, mass, whist, k, dt, force, torque, energy):
+def _wall_contact(prm, s, chord, cx, cy, nx, ny, i, pos, vel, omega, mass, whist, k, dt, force, torque, energy, gx,
+                  gy, gt, ge):
     """One wall contact of grain i (a wall is at rest): :func:`polygon_force` at the contact point
-    (cx, cy), its force and torque added to grain i's and its elastic energy to ``energy[0]``.
-    Returns the mean depth."""
+    (cx, cy) (with (gx, gy, gt, ge) for the mean-depth-potential law, :func:`polygon_force`), its force
+    and torque added to grain i's and its elastic energy to ``energy[0]``. Returns the mean depth."""
     fx, fy, ti, _, _, ep, delta = polygon_force(
         prm, s, chord, cx, cy, nx, ny, cx - pos[i, 0], cy - pos[i, 1], 0.0, 0.0,
-        vel[i, 0], vel[i, 1], omega[i, 2], 0.0, 0.0, 0.0, mass[i], whist, k, dt)
+        vel[i, 0], vel[i, 1], omega[i, 2], 0.0, 0.0, 0.0, mass[i], whist, k, dt, gx, gy, gt, ge)
     energy[0] += ep
     force[i, 0] += fx
     force[i, 1] += fy
@@ -1037,7 +1307,7 @@ def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, 
             cx = px - (reach - s / chord) * nx
             cy = py - (reach - s / chord) * ny
         delta = _wall_contact(wprm[first], s, chord, cx, cy, nx, ny, i, pos, vel, omega, mass, whist, k, dt, force,
-                              torque, energy)
+                              torque, energy, 0.0, 0.0, 0.0, 0.0)
         contacts += 1
         worst = max(worst, delta / inner[i])
     # rows that are no contact's first: cleared (a member's slip was moved to its first above)
@@ -1090,6 +1360,9 @@ def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, wal
             cone = walls[w, 0] == ct.CONE
             for part in range(2 if slot or cone else 1):
                 k = 2 * (i * nw + w) + part
+                # the chord's midpoint and the gradient of delta^2 / 2 (the mean-depth-potential law)
+                mx = my = gx = gy = gt = ge = 0.0
+                potential = int(wprm[w, ct.P_MODEL]) == ct.MEAN_DEPTH_POTENTIAL
                 if slot or cone:
                     # a slot's two parts beside it, or a hopper's two sides: each a polygon contact
                     # of its own, tried only where the centre is within reach of the part's line
@@ -1103,21 +1376,47 @@ def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, wal
                         h = (pos[i, 0] - ex) * nwx + (pos[i, 1] - ey) * nwy
                     if h < reach:
                         if slot:
-                            s, cx, cy, nx, ny, chord = _slot_piece(buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w,
-                                                                   side, far)
+                            s, cx, cy, nx, ny, chord, mx, my, gx, gy, gt, ge = _slot_piece(
+                                buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w, side, far, potential)
                         else:
-                            s, cx, cy, nx, ny, chord = _cone_piece(buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w,
-                                                                   side, far)
-                    if s > 0.0 and nv[i] == 0:  # a disk: the point on the line through its centre along n
+                            s, cx, cy, nx, ny, chord, mx, my, gx, gy, gt, ge = _cone_piece(
+                                buf, nv[i], pos[i, 0], pos[i, 1], reach, walls, w, side, far, potential)
+                    if s > 0.0 and nv[i] == 0 and not potential:  # a disk: on the line through its centre along n
                         cx = pos[i, 0] - (reach - s / chord) * nx
                         cy = pos[i, 1] - (reach - s / chord) * ny
                 elif walls[w, 0] == ct.CYLINDER:
                     if nv[i] == 0:
                         s, cx, cy, nx, ny, chord = disk_cylinder_overlap(pos[i, 0], pos[i, 1], inner[i], walls[w, 1],
                                                                          walls[w, 2], walls[w, 7], walls[w, 8] > 0.0)
+                        mx, my = cx, cy  # on the line of centres, where the lens's chord crosses it
+                        if potential and s > 0.0:
+                            ux = pos[i, 0] - walls[w, 1]
+                            uy = pos[i, 1] - walls[w, 2]
+                            d = math.sqrt(ux * ux + uy * uy)
+                            ux /= d
+                            uy /= d
+                            a_wall = (cx - walls[w, 1]) * ux + (cy - walls[w, 2]) * uy
+                            half, rate = lens_rates(d, inner[i], walls[w, 7], a_wall, chord)
+                            if half > 0.0:
+                                # a post: the lens; a drum: the disk less the lens, whose area grows
+                                # by L as the disk moves out and whose perimeter is the disk's
+                                # outline outside less its arc inside the wall circle, plus the
+                                # wall's arc inside the disk
+                                if walls[w, 8] > 0.0:
+                                    r = inner[i]
+                                    a_disk = d - a_wall
+                                    half = (math.pi * r - r * math.acos(min(max(a_disk / r, -1.0), 1.0))
+                                            + walls[w, 7] * math.acos(min(max(a_wall / walls[w, 7], -1.0), 1.0)))
+                                    rate = (r * a_wall - walls[w, 7] * a_disk) / (d * 0.5 * chord)
+                                    ds = chord
+                                else:
+                                    ds = -chord
+                                gx, gy, gt, ge = _mean_depth_gradient(s, half, ds * ux, ds * uy, 0.0, 2.0 * rate * ux,
+                                                                      2.0 * rate * uy, 0.0)
                     else:
-                        s, cx, cy, nx, ny, chord = _cylinder(buf, nv[i], walls[w, 1], walls[w, 2], walls[w, 7],
-                                                             walls[w, 8] > 0.0, pos[i, 0], pos[i, 1])
+                        s, cx, cy, nx, ny, chord, mx, my, gx, gy, gt, ge = _cylinder(
+                            buf, nv[i], walls[w, 1], walls[w, 2], walls[w, 7], walls[w, 8] > 0.0, pos[i, 0], pos[i, 1],
+                            potential)
                 elif nv[i] == 0:  # a disk of a mixed set: the circular segment, the force through the centre
                     s, h, chord = disk_wall_overlap(pos[i, 0], pos[i, 1], inner[i], walls[w, 1], walls[w, 2],
                                                     walls[w, 4], walls[w, 5])
@@ -1125,15 +1424,27 @@ def polygon_wall_forces(pos, vel, omega, radius, inner, mass, fixed, wv, nv, wal
                     cy = pos[i, 1] - h * walls[w, 5]
                     nx = walls[w, 4]
                     ny = walls[w, 5]
+                    mx, my = cx, cy  # the foot of the centre: the chord's midpoint
+                    if potential and abs(h) < inner[i] and chord > 0.0:
+                        # the segment's perimeter: arc 2 r alpha (cos alpha = h / r) and chord L, so
+                        # dP/dh = -4 (r + h) / L along the wall's normal; dS/dh = -L
+                        r = inner[i]
+                        half = r * math.acos(h / r) + 0.5 * chord
+                        rate = -4.0 * (r + h) / chord
+                        gx, gy, gt, ge = _mean_depth_gradient(s, half, -chord * nx, -chord * ny, 0.0, rate * nx, rate * ny,
+                                                          0.0)
                 else:
-                    s, cx, cy, chord = _wall(buf, nv[i], walls[w, 1], walls[w, 2], walls[w, 4], walls[w, 5])
+                    s, cx, cy, chord, mx, my, gx, gy, gt, ge = _wall(buf, nv[i], walls[w, 1], walls[w, 2], walls[w, 4],
+                                                                     walls[w, 5], potential)
                     nx = walls[w, 4]
                     ny = walls[w, 5]
                 if s <= 0.0:
                     whist[k, 0] = whist[k, 1] = whist[k, 2] = 0.0
                     continue
+                if potential:
+                    cx, cy = mx, my
                 delta = _wall_contact(wprm[w], s, chord, cx, cy, nx, ny, i, pos, vel, omega, mass, whist, k, dt, force,
-                                      torque, energy)
+                                      torque, energy, gx, gy, gt, ge)
                 contacts += 1
                 if delta / inner[i] > worst:
                     worst = delta / inner[i]

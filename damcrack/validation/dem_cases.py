@@ -582,4 +582,61 @@ def polygon_contacts():
                     "energy conservation (the area law acting at the overlap centroid is not derived from a "
                     "potential)", f"change {out['energy_change']:+.1%} over {out['steps']} steps; a face-offset "
                     "elastic impact of two squares changes it by about -1 % (docs/dem.md)", kind="comparison"))
+    rows.extend(_mean_depth_potential_rows(name))
+    return rows
+
+
+def _mean_depth_potential_rows(name):
+    """The mean-depth-potential law (the conservative form of the linear law): face-on
+    restitution, energy and momenta of an elastic frictionless cluster at two steps (with the
+    linear law in the same set-up), and an ellipse (a 48-gon) released 1 deg off flat."""
+    rows = []
+    law = "mean-depth-potential"
+    out = ex.polygon_wall_impact(0.5, model=law)
+    rows.append(relative_row(name, "restitution, square falling flat on a wall, mean-depth-potential, e = 0.5",
+                             out["restitution"], 0.5, "-", 0.01, "input (the linear law's alpha(e); the overlap's "
+                             "half-perimeter L + delta softens the face by delta / L)", "dt = t_c/100"))
+    drift = {}
+    for frac in (0.02, 0.01):
+        out = ex.polygon_cluster(friction=0.0, restitution=1.0, model=law, stiffness=1.0e4, duration=0.03,
+                                 dt_fraction=frac)
+        drift[frac] = out["energy_drift"]
+        if frac == 0.02:
+            rows.append(Row(name, "36 irregular 7-gons, frictionless and elastic, k_n = 1e4 N/m, mean-depth-potential, "
+                                  "dt = t_c/50: largest abs(E - E0) / E0", out["energy_drift"], 0.0, "-", "below 1e-3",
+                            bool(out["energy_drift"] < 1e-3), "energy conservation (the force is -grad of "
+                            "k_n (S/H)^2/2)", f"{out['steps']} steps, {out['contact_samples']} samples with contacts"))
+            rows.append(Row(name, "the same: largest change of momentum / sum of m v, and of angular momentum",
+                            max(out["momentum_change"], out["angular_momentum_change"]), 0.0, "-", "below 1e-10",
+                            bool(out["momentum_change"] < 1e-12 and out["angular_momentum_change"] < 1e-10),
+                            "equal and opposite forces on one line of action",
+                            f"momentum {out['momentum_change']:.1e}, angular {out['angular_momentum_change']:.1e}"))
+    rows.append(Row(name, "the same at dt = t_c/100: largest abs(E - E0) / E0 over that at t_c/50", drift[0.01] / drift[0.02],
+                    0.5, "-", "below 0.75", bool(drift[0.01] / drift[0.02] < 0.75),
+                    "the error is the integration's (first order at the force's kinks, where a corner meets an "
+                    "edge), not the law's", f"{drift[0.01]:.2e} against {drift[0.02]:.2e}"))
+    out = ex.polygon_cluster(friction=0.0, restitution=1.0, model="linear", stiffness=1.0e4, duration=0.03,
+                             dt_fraction=0.02)
+    rows.append(Row(name, "the same cluster with the linear law, dt = t_c/50: largest abs(E - E0) / E0",
+                    out["energy_drift"], 0.0, "-", "comparison only", True, "energy conservation (the linear law "
+                    "is not derived from a potential)", f"change at the end {out['energy_change']:+.2e}",
+                    kind="comparison"))
+    for model in ("linear", law):
+        out = ex.polygon_ellipse_release(model=model)
+        if model == law:
+            rows.append(Row(name, "ellipse (a = 2 b = 1 mm, a 48-gon) released 1 deg off flat on a floor, "
+                                  "mean-depth-potential: largest kinetic energy / the release's potential energy",
+                            out["largest_kinetic_over_release"], 1.0, "-", "at most 1",
+                            bool(out["largest_kinetic_over_release"] <= 1.0), "energy: the release's m g dh bounds "
+                            "it (mu 0.5, e 0.3)", f"largest spin {out['largest_spin']:.2f} rad/s"))
+            rows.append(Row(name, "the same after 1 s: kinetic energy / the release's potential energy",
+                            out["final_kinetic_over_release"], 0.0, "-", "below 1e-3",
+                            bool(out["final_kinetic_over_release"] < 1e-3), "it comes to rest on its flat side",
+                            f"spin {out['final_spin']:.1e} rad/s"))
+        else:
+            rows.append(Row(name, "the same ellipse with the linear law: largest kinetic energy / the release's "
+                                  "potential energy", out["largest_kinetic_over_release"], 1.0, "-",
+                            "comparison only", True, "energy (the linear law pumps a rocking many-sided polygon)",
+                            f"{out['final_kinetic_over_release']:.2f} after 1 s, spin {out['final_spin']:.2f} rad/s",
+                            kind="comparison"))
     return rows
