@@ -898,11 +898,12 @@ def polygon_ellipse_release(model: str = "mean-depth-potential", sides: int = 48
                             stiffness: float = 1.0e3, duration: float = 1.0, g: float = 9.81) -> dict:
     """An ellipse (semi-axes a > b) as its inscribed ``sides``-gon, released at rest on a plane
     floor with its long axis ``tilt_deg`` off the floor, just touching: it rocks down onto its
-    flat side and must come to rest there. The release's potential energy m g (h(tilt) - h(0)),
-    h(phi) = sqrt(a^2 sin^2 phi + b^2 cos^2 phi) the centroid's height over the floor, bounds its
-    kinetic energy; a law that is not conservative can pump a rocking many-sided polygon (its
-    contact crosses corners all the time). Returns the largest kinetic energy after release over
-    that bound, the largest spin, and the kinetic energy and spin at the end."""
+    flat side and must come to rest there. The release's potential energy, m g (h0 - r_in), with
+    h0 the centroid's height at release and r_in the polygon's inscribed radius (its lowest
+    resting height, on a face), bounds its kinetic energy; a law that is not conservative can
+    pump a rocking many-sided polygon (its contact crosses corners all the time). Returns the
+    largest kinetic energy after release over that bound, the largest spin, and the kinetic
+    energy and spin at the end."""
     ang = 2.0 * math.pi * np.arange(sides) / sides
     verts = np.column_stack([a * np.cos(ang), b * np.sin(ang)])
     t = math.radians(tilt_deg)
@@ -914,7 +915,7 @@ def polygon_ellipse_release(model: str = "mean-depth-potential", sides: int = 48
     mat = ct.ContactMaterial(model=model, normal_stiffness=stiffness, restitution=restitution, friction=friction)
     dem = DEM(p, mat, walls=[ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0))], gravity=(0.0, -g, 0.0))
     m = float(dem.mass[0])
-    bound = m * g * (math.sqrt((a * s_) ** 2 + (b * c) ** 2) - b)
+    bound = m * g * (-lowest - float(p.inner_radius[0]))
     record = []
 
     def sample(d):
