@@ -179,6 +179,22 @@ def test_mixed_example_scenario_settles(tmp_path):
     assert s["dem"]["worst_overlap_over_radius"] < 0.01
 
 
+def test_ellipse_example_scenario_settles(tmp_path):
+    """examples/grains_ellipses_settling.toml through the CLI: four ellipses and a triangle come to
+    rest with the mean-depth-potential law (3.0e-6 m/s at 0.4 s, against a fall at ~2e-2 m/s)."""
+    import json
+    from pathlib import Path
+
+    from damcrack.cli import main
+
+    example = Path(__file__).resolve().parents[1] / "examples" / "grains_ellipses_settling.toml"
+    assert main(["grains", "run", str(example), "--out", str(tmp_path), "--quiet"]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    speeds = np.linalg.norm(np.array(s["particle_velocity_m_per_s"]), axis=1)
+    assert s["particles"] == 5 and speeds.max() < 1e-5
+    assert s["dem"]["worst_overlap_over_radius"] < 0.01
+
+
 def test_scenario_contacts_table_is_checked(tmp_path):
     from damcrack.errors import InputError as IE
     from damcrack.scenario import load_grains_scenario
@@ -571,3 +587,18 @@ def test_mean_depth_potential_inputs():
     disks = ex.squares_and_disks([], [[0.0, 0.0, 0.0]])
     with pytest.raises(InputError, match="contacts.model"):
         DEM(disks, MDP)
+
+
+def test_ellipse_contacts_are_its_inscribed_polygon_under_the_conservative_law():
+    """An ellipse particle in the DEM collides as its inscribed 48-gon with the ellipse's own mass
+    and inertia (mean-depth-potential only): released 1 deg off flat on a floor it rocks down
+    without gaining energy and comes to rest on its flat side."""
+    out = ex.polygon_ellipse_release(as_ellipse=True, duration=0.6)
+    assert out["largest_kinetic_over_release"] < 1.0
+    assert out["final_kinetic_over_release"] < 1e-3
+    e = Particles.ellipses([[0, 1e-3, 0]], (1e-3, 5e-4), 2500.0)
+    e.ndim = 2
+    with pytest.raises(InputError, match="contacts.model"):
+        DEM(e, ct.ContactMaterial(model="linear", normal_stiffness=1e3))
+    dem = DEM(e, MDP)
+    assert dem.n_vertices[0] == 48 and dem.mass[0] == pytest.approx(2500.0 * math.pi * 0.5e-6 * e.depth, rel=1e-12)

@@ -31,7 +31,11 @@ from numba import njit
 from ..errors import InputError, SimulationError
 from . import contacts as ct
 from . import polygon_contacts as pc
-from .particles import POLYGON, SPHERE, Particles, polygon_vertices, quaternion_step, z_quaternions
+from .particles import ELLIPSE, POLYGON, SPHERE, Particles, polygon_vertices, quaternion_step, z_quaternions
+
+# an ellipse's contacts are those of its inscribed polygon of this many sides (its mass and inertia
+# stay the ellipse's): the outline lies within a (1 - cos(pi / 48)) = 0.2 % of a inside the ellipse
+ELLIPSE_SIDES = 48
 
 
 @dataclass
@@ -234,8 +238,9 @@ class DEMStats:
 
 class DEM:
     """Soft-sphere DEM of ``particles`` (positions, velocities, radii, densities, ``fixed``), or,
-    when a 2D set holds convex polygons (alone or with disks), soft-polygon DEM by the overlap
-    area.
+    when a 2D set holds convex polygons or ellipses (alone or with disks), soft-polygon DEM by the
+    overlap area (an ellipse as its inscribed ``ELLIPSE_SIDES``-gon, with the mean-depth-potential
+    law only).
 
     ``walls``: :class:`~damcrack.grains.contacts.Wall` list (each may carry its own material);
     ``box``: periodic axes and their lengths; ``gravity`` [m/s^2] acts on the full weight (the
@@ -250,15 +255,22 @@ class DEM:
         material.validate()
         self.particles = p = particles
         # 2D convex polygons have their own contact (polygon_contacts), which also takes disks in
-        # the same set (disk-polygon and disk-disk by their overlap areas); other shapes would
-        # collide by their bounding spheres where the grains do not
-        self.polygons = bool(p.ndim == 2 and p.count and np.any(p.shape_id == POLYGON)
-                             and np.all((p.shape_id == POLYGON) | (p.shape_id == SPHERE)))
+        # the same set (disk-polygon and disk-disk by their overlap areas) and ellipses (as their
+        # inscribed polygons); other shapes would collide by their bounding spheres where the
+        # grains do not
+        ellipse = p.shape_id == ELLIPSE
+        flat = (p.shape_id == POLYGON) | ellipse
+        self.polygons = bool(p.ndim == 2 and p.count and np.any(flat) and np.all(flat | (p.shape_id == SPHERE)))
         if not p.spherical and not self.polygons:
-            raise InputError("contacts", "DEM contacts with ellipses, polyhedra, or disks mixed with other shapes",
-                             "spheres/disks, or 2D convex polygons (with or without disks) only")
+            raise InputError("contacts", "DEM contacts with polyhedra, 3D ellipsoids, or disks mixed with other shapes",
+                             "spheres/disks, or 2D convex polygons and ellipses (with or without disks) only")
         if self.polygons:
             _check_polygon_contacts(material, walls)
+            if np.any(ellipse) and material.model != "mean-depth-potential":
+                raise InputError("contacts.model", f"{material.model} with ellipses (their contacts are those of "
+                                 f"their inscribed {ELLIPSE_SIDES}-gons, and a many-sided polygon rocking on its "
+                                 "corners gains energy from the laws that are not conservative)",
+                                 "mean-depth-potential for sets with ellipses")
         elif material.model == "mean-depth-potential":
             raise InputError("contacts.model", "mean-depth-potential is the conservative law of overlapping 2D "
                              "polygons", "linear, hertz or overlap-volume for spheres and disks; "
@@ -323,11 +335,17 @@ class DEM:
         self.wrol = np.zeros((n * len(self.walls), 3))
         if self.polygons:
             self.n_vertices = p.n_planes.copy()
+            self.n_vertices[p.shape_id == SPHERE] = 0  # a disk: no vertices (its contacts use its radius)
+            ellipse = p.shape_id == ELLIPSE
+            self.n_vertices[ellipse] = ELLIPSE_SIDES
             m = int(self.n_vertices.max())
             self.body_vertices = np.zeros((n, m, 2))
-            self.n_vertices[p.shape_id == SPHERE] = 0  # a disk: no vertices (its contacts use its radius)
-            for i in np.flatnonzero(self.n_vertices):  # once, at set-up
+            for i in np.flatnonzero(p.shape_id == POLYGON):  # once, at set-up
                 self.body_vertices[i, : self.n_vertices[i]] = polygon_vertices(p.planes[i, : self.n_vertices[i]])
+            phi = 2.0 * np.pi * np.arange(ELLIPSE_SIDES) / ELLIPSE_SIDES
+            for i in np.flatnonzero(ellipse):  # vertices on the ellipse, symmetric: centroid at the centre
+                a, b = p.semi_axes[i]
+                self.body_vertices[i, :ELLIPSE_SIDES] = np.column_stack([a * np.cos(phi), b * np.sin(phi)])
             self.world_vertices = np.zeros((n, m, 2))
             self.theta = p.angle().copy()
             self.clip_buffer = np.zeros((pc.ROWS, max(2 * m + 1, 8)))

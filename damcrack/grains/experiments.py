@@ -895,8 +895,10 @@ def polygon_pair_impact(restitution: float, size: float = 1e-3, impact_velocity:
 
 def polygon_ellipse_release(model: str = "mean-depth-potential", sides: int = 48, a: float = 1e-3, b: float = 0.5e-3,
                             tilt_deg: float = 1.0, friction: float = 0.5, restitution: float = 0.3,
-                            stiffness: float = 1.0e3, duration: float = 1.0, g: float = 9.81) -> dict:
-    """An ellipse (semi-axes a > b) as its inscribed ``sides``-gon, released at rest on a plane
+                            stiffness: float = 1.0e3, duration: float = 1.0, g: float = 9.81,
+                            as_ellipse: bool = False) -> dict:
+    """An ellipse (semi-axes a > b) as its inscribed ``sides``-gon (or, ``as_ellipse``, an ellipse
+    particle, whose DEM contacts are those of its inscribed 48-gon), released at rest on a plane
     floor with its long axis ``tilt_deg`` off the floor, just touching: it rocks down onto its
     flat side and must come to rest there. The release's potential energy, m g (h0 - r_in), with
     h0 the centroid's height at release and r_in the polygon's inscribed radius (its lowest
@@ -904,10 +906,23 @@ def polygon_ellipse_release(model: str = "mean-depth-potential", sides: int = 48
     pump a rocking many-sided polygon (its contact crosses corners all the time). Returns the
     largest kinetic energy after release over that bound, the largest spin, and the kinetic
     energy and spin at the end."""
+    if as_ellipse:
+        from .dem import ELLIPSE_SIDES
+
+        sides = ELLIPSE_SIDES
     ang = 2.0 * math.pi * np.arange(sides) / sides
     verts = np.column_stack([a * np.cos(ang), b * np.sin(ang)])
     t = math.radians(tilt_deg)
-    p = _polygon_particles([[0.0, 0.0, 0.0]], verts, GLASS["density"], angle=t)
+    if as_ellipse:
+        p = Particles.ellipses([[0.0, 0.0, 0.0]], (a, b), GLASS["density"], angle=t)
+        p.ndim = 2
+        p.depth = 1e-3
+    else:
+        p = _polygon_particles([[0.0, 0.0, 0.0]], verts, GLASS["density"], angle=t)
+    # the polygon's lowest resting height: its nearest face (the vertices are symmetric about 0)
+    edges = np.roll(verts, -1, axis=0) - verts
+    cross = verts[:, 0] * edges[:, 1] - verts[:, 1] * edges[:, 0]
+    r_in = float(np.min(np.abs(cross) / np.linalg.norm(edges, axis=1)))
     # on the floor: the lowest vertex just touching
     c, s_ = math.cos(t), math.sin(t)
     lowest = float((verts[:, 0] * s_ + verts[:, 1] * c).min())
@@ -915,7 +930,7 @@ def polygon_ellipse_release(model: str = "mean-depth-potential", sides: int = 48
     mat = ct.ContactMaterial(model=model, normal_stiffness=stiffness, restitution=restitution, friction=friction)
     dem = DEM(p, mat, walls=[ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 1.0, 0.0))], gravity=(0.0, -g, 0.0))
     m = float(dem.mass[0])
-    bound = m * g * (-lowest - float(p.inner_radius[0]))
+    bound = m * g * (-lowest - r_in)
     record = []
 
     def sample(d):

@@ -286,10 +286,10 @@ class FlowSolver:
                 raise InputError("particles.shape", "ellipses and polygons are 2D shapes", "sphere or polyhedron in 3D")
             if self.ndim == 2 and (p.shape_id == POLYHEDRON).any():
                 raise InputError("particles.shape", "polyhedra are 3D shapes", "disk, ellipse or polygon in 2D")
-            if self._contacts is not None and not (self.ndim == 2 and np.all((p.shape_id == POLYGON)
-                                                                            | (p.shape_id == SPHERE))):
-                raise InputError("contacts", "DEM contacts with ellipses, polyhedra, or disks mixed with other shapes",
-                                 "spheres/disks, or 2D convex polygons (with or without disks) only")
+            if self._contacts is not None and not (self.ndim == 2 and np.all(flat | (p.shape_id == SPHERE))):
+                raise InputError("contacts", "DEM contacts with polyhedra, or disks mixed with 3D shapes",
+                                 "spheres/disks, or 2D convex polygons and ellipses (with or without disks) only; "
+                                 "ellipses with the mean-depth-potential law")
         lo = np.asarray(g.origin)
         hi = lo + g.lengths
         for a in range(self.ndim):
