@@ -1,6 +1,7 @@
 """Discrete-element time integration of spheres (disks in 2D) with the contacts of
-:mod:`damcrack.grains.contacts`, and of 2D convex polygons with those of
-:mod:`damcrack.grains.polygon_contacts` (the angle advances with the position).
+:mod:`damcrack.grains.contacts`, and of 2D convex polygons (and ellipses, as their inscribed
+polygons) with those of :mod:`damcrack.grains.polygon_contacts` (the angle advances with the
+position).
 
 Velocity Verlet (kick-drift-kick) for translation and rotation, whole loops in Numba:
 
@@ -262,7 +263,8 @@ class DEM:
         flat = (p.shape_id == POLYGON) | ellipse
         self.polygons = bool(p.ndim == 2 and p.count and np.any(flat) and np.all(flat | (p.shape_id == SPHERE)))
         if not p.spherical and not self.polygons:
-            raise InputError("contacts", "DEM contacts with polyhedra, 3D ellipsoids, or disks mixed with other shapes",
+            raise InputError("contacts", "DEM contacts with polyhedra, ellipses in a 3D set, or disks mixed with other "
+                             "shapes",
                              "spheres/disks, or 2D convex polygons and ellipses (with or without disks) only")
         if self.polygons:
             _check_polygon_contacts(material, walls)
