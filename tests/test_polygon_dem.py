@@ -488,7 +488,8 @@ def _gradient_error(dem, movers):
 
 
 def _press(dem, i, direction, extra):
-    """Move particle i along ``direction`` until its contacts grow, then ``extra`` [m] further."""
+    """Move particle i along ``direction`` in steps of 0.02 mm until its contacts grow, then
+    ``extra`` [m] further."""
     p = dem.particles
     dem._refresh_forces()
     start = int(dem.stats_arr[0] + dem.stats_arr[1])
@@ -497,7 +498,7 @@ def _press(dem, i, direction, extra):
         dem._refresh_forces()
         if dem.stats_arr[0] + dem.stats_arr[1] > start:
             break
-        p.position[i, :2] += 1e-5 * np.asarray(direction)
+        p.position[i, :2] += 2e-5 * np.asarray(direction)
     else:
         raise AssertionError("no contact")
     p.position[i, :2] += extra * np.asarray(direction)
@@ -568,7 +569,7 @@ def test_mean_depth_potential_force_is_minus_the_energy_gradient():
     }
     for name, wall in walls.items():
         for disk in (False, True):
-            start = [0.25 * mm, 1.0 * mm, 0.0]
+            start = [0.25 * mm, (-1.0 if name == "cone side" else 1.0) * mm, 0.0]  # the V's sides meet at -2 mm
             if disk:
                 p = Particles.concatenate([Particles(np.array([start]), 0.45 * mm, 2500.0, False),
                                            Particles.polygons([[-1.0 * mm, 1.0 * mm, 0.0]], [poly], 2500.0)])

@@ -276,7 +276,7 @@ class DEM:
         elif material.model == "mean-depth-potential":
             raise InputError("contacts.model", "mean-depth-potential is the conservative law of overlapping 2D "
                              "polygons", "linear, hertz or overlap-volume for spheres and disks; "
-                             "mean-depth-potential for sets holding 2D convex polygons")
+                             "mean-depth-potential for sets holding 2D convex polygons or ellipses")
         self.material = material
         self.ndim = p.ndim
         self.box = box or DomainBox()
