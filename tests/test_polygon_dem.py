@@ -147,52 +147,39 @@ def test_settling_square_lands_flat_on_the_floor():
             t.step()
 
 
-def test_polygon_example_scenario_settles(tmp_path):
-    """examples/grains_polygons_settling.toml through the CLI: five polygons come to rest."""
+def _settled_example(tmp_path, name):
+    """examples/NAME through the CLI: its summary, and the largest particle speed at the end."""
     import json
     from pathlib import Path
 
     from damcrack.cli import main
 
-    example = Path(__file__).resolve().parents[1] / "examples" / "grains_polygons_settling.toml"
-    assert main(["grains", "run", str(example), "--out", str(tmp_path)]) == 0
+    example = Path(__file__).resolve().parents[1] / "examples" / name
+    assert main(["grains", "run", str(example), "--out", str(tmp_path), "--quiet"]) == 0
     s = json.loads((tmp_path / "summary.json").read_text())
-    speeds = np.linalg.norm(np.array(s["particle_velocity_m_per_s"]), axis=1)
-    assert s["particles"] == 5 and speeds.max() < 1e-6  # at rest (3.6e-11 m/s), against a fall at ~2e-2 m/s
     assert s["dem"]["worst_overlap_over_radius"] < 0.01
+    return s, float(np.linalg.norm(np.array(s["particle_velocity_m_per_s"]), axis=1).max())
+
+
+def test_polygon_example_scenario_settles(tmp_path):
+    """examples/grains_polygons_settling.toml through the CLI: five polygons come to rest."""
+    s, speed = _settled_example(tmp_path, "grains_polygons_settling.toml")
+    assert s["particles"] == 5 and speed < 1e-6  # at rest (3.6e-11 m/s), against a fall at ~2e-2 m/s
 
 
 def test_mixed_example_scenario_settles(tmp_path):
     """examples/grains_mixed_settling.toml through the CLI: four polygons and two disks in one
     fluid-coupled DEM set come to rest (the last disk still rolls in a dip at 2.5e-6 m/s at
     0.8 s, against a fall at ~2e-2 m/s)."""
-    import json
-    from pathlib import Path
-
-    from damcrack.cli import main
-
-    example = Path(__file__).resolve().parents[1] / "examples" / "grains_mixed_settling.toml"
-    assert main(["grains", "run", str(example), "--out", str(tmp_path), "--quiet"]) == 0
-    s = json.loads((tmp_path / "summary.json").read_text())
-    speeds = np.linalg.norm(np.array(s["particle_velocity_m_per_s"]), axis=1)
-    assert s["particles"] == 6 and speeds.max() < 1e-5
-    assert s["dem"]["worst_overlap_over_radius"] < 0.01
+    s, speed = _settled_example(tmp_path, "grains_mixed_settling.toml")
+    assert s["particles"] == 6 and speed < 1e-5
 
 
 def test_ellipse_example_scenario_settles(tmp_path):
     """examples/grains_ellipses_settling.toml through the CLI: four ellipses and a triangle come to
     rest with the mean-depth-potential law (3.0e-6 m/s at 0.4 s, against a fall at ~2e-2 m/s)."""
-    import json
-    from pathlib import Path
-
-    from damcrack.cli import main
-
-    example = Path(__file__).resolve().parents[1] / "examples" / "grains_ellipses_settling.toml"
-    assert main(["grains", "run", str(example), "--out", str(tmp_path), "--quiet"]) == 0
-    s = json.loads((tmp_path / "summary.json").read_text())
-    speeds = np.linalg.norm(np.array(s["particle_velocity_m_per_s"]), axis=1)
-    assert s["particles"] == 5 and speeds.max() < 1e-5
-    assert s["dem"]["worst_overlap_over_radius"] < 0.01
+    s, speed = _settled_example(tmp_path, "grains_ellipses_settling.toml")
+    assert s["particles"] == 5 and speed < 1e-5
 
 
 def test_scenario_contacts_table_is_checked(tmp_path):
