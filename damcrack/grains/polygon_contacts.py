@@ -494,6 +494,15 @@ def _circle_polygon(P, row, n, ccx, ccy, r, dx, dy, disk_is_a, exterior, rates):
     return area, cx, cy, dx / dd, dy / dd, 2.0 * r, found, cx, cy, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
+@njit(cache=True, inline="always")
+def _circle_gradient(s, chord, found, inside, arc, sx, sy, st, px, py, pt):
+    """:func:`_mean_depth_gradient` of a disk's intersection with a polygon (:func:`_circle_polygon`'s
+    results: half its perimeter is (inside + arc) / 2); zeros where the outlines do not cross."""
+    if found < 2 or chord <= 0.0 or s <= 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    return _mean_depth_gradient(s, 0.5 * (inside + arc), sx, sy, st, px, py, pt)
+
+
 @njit(cache=True)
 def circle_polygon_overlap(ccx, ccy, r, px, py, n, dx, dy, buf):
     """Overlap of a disk (centre, radius) with the convex counter-clockwise polygon (px, py)[:n]:
@@ -596,21 +605,19 @@ def _wall(P, n, wx, wy, nwx, nwy, rates):
         s0 = s1
         x0 = x1
         y0 = y1
-    if cross >= 2 and hi > lo and not rates:
-        a = 0.5 * (lo + hi)
-        c = wx * nwx + wy * nwy
-        return s, cx, cy, hi - lo, c * nwx - a * nwy, c * nwy + a * nwx, 0.0, 0.0, 0.0, 0.0
     if cross >= 2 and hi > lo:
-        # the ends and the midpoint: tangent coordinates along (-n_y, n_x), on the line; the wall's
-        # solid (B) runs along (-n_y, n_x) with its inside on the left
+        # the ends and the midpoint: tangent coordinates along (-n_y, n_x), on the line
         c = wx * nwx + wy * nwy
-        for e, (a, ux, uy) in enumerate(((lo, lux, luy), (hi, hux, huy))):
-            P[8, e] = c * nwx - a * nwy
-            P[9, e] = c * nwy + a * nwx
-            P[12, e], P[13, e], P[14, e], P[15, e] = ux, uy, -nwy, nwx
         a = 0.5 * (lo + hi)
         mx = c * nwx - a * nwy
         my = c * nwy + a * nwx
+        if not rates:
+            return s, cx, cy, hi - lo, mx, my, 0.0, 0.0, 0.0, 0.0
+        # the wall's solid (B) runs along (-n_y, n_x) with its inside on the left
+        for e, (t, ux, uy) in enumerate(((lo, lux, luy), (hi, hux, huy))):
+            P[8, e] = c * nwx - t * nwy
+            P[9, e] = c * nwy + t * nwx
+            P[12, e], P[13, e], P[14, e], P[15, e] = ux, uy, -nwy, nwx
         sx, sy, st, px, py, pt = _crossing_rates(P, 2, mx, my, False)
         qx, qy, qt, qe = _mean_depth_gradient(s, 0.5 * _perimeter(P, 4, m), sx, sy, st, px, py, pt)
         return s, cx, cy, hi - lo, mx, my, qx, qy, qt, qe
@@ -647,9 +654,9 @@ def _cylinder(P, n, ccx, ccy, R, inside, pcx, pcy, rates):
     if not inside:
         s, cx, cy, nx, ny, chord, found, mx, my, sx, sy, st, px, py, pt, lin, arc = _circle_polygon(
             P, 0, n, ccx, ccy, R, pcx - ccx, pcy - ccy, False, False, rates)
-        if found < 2 or chord <= 0.0 or not rates:
+        if not rates:
             return s, cx, cy, nx, ny, chord, mx, my, 0.0, 0.0, 0.0, 0.0
-        qx, qy, qt, qe = _mean_depth_gradient(s, 0.5 * (lin + arc), sx, sy, st, px, py, pt)
+        qx, qy, qt, qe = _circle_gradient(s, chord, found, lin, arc, sx, sy, st, px, py, pt)
         return s, cx, cy, nx, ny, chord, mx, my, qx, qy, qt, qe
     R2 = R * R
     all_in = True
@@ -721,9 +728,9 @@ def _quad_overlap(P, n, px, py, radius, bcx, bcy, br, rdx, rdy, rates):
     if n == 0:
         s, cx, cy, nx, ny, chord, found, mx, my, sx, sy, st, gx, gy, gt, lin, arc = _circle_polygon(
             P, 2, 4, px, py, radius, rdx, rdy, True, False, rates)
-        if found < 2 or chord <= 0.0 or not rates:
+        if not rates:
             return s, cx, cy, nx, ny, chord, mx, my, 0.0, 0.0, 0.0, 0.0
-        qx, qy, qt, qe = _mean_depth_gradient(s, 0.5 * (lin + arc), sx, sy, st, gx, gy, gt)
+        qx, qy, qt, qe = _circle_gradient(s, chord, found, lin, arc, sx, sy, st, gx, gy, gt)
         return s, cx, cy, nx, ny, chord, mx, my, qx, qy, qt, qe
     s, cx, cy, nx, ny, chord, _, mx, my, qx, qy, qt, qe = _overlap(P, n, 4, rdx, rdy, px, py, radius, bcx, bcy, br, rates)
     return s, cx, cy, nx, ny, chord, mx, my, qx, qy, qt, qe
@@ -1130,8 +1137,8 @@ def polygon_pair_forces(pos, vel, omega, radius, inner, inv_mass, wv, nv, start,
                         s, cx, cy, nx, ny, chord, found, mx, my, asx, asy, ast, apx, apy, apt, lin, arc = \
                             _circle_polygon(buf, 0, nv[i], xjx, xjy, radius[j], dx, dy, False, False, potential)
                         ox, oy = xjx, xjy
-                    if potential and found >= 2 and s > 0.0 and chord > 0.0:
-                        gx, gy, gt, ge = _mean_depth_gradient(s, 0.5 * (lin + arc), asx, asy, ast, apx, apy, apt)
+                    if potential:
+                        gx, gy, gt, ge = _circle_gradient(s, chord, found, lin, arc, asx, asy, ast, apx, apy, apt)
                 else:
                     s, cx, cy, nx, ny, chord, _, mx, my, gx, gy, gt, ge = _overlap(
                         buf, nv[i], nv[j], dx, dy, pos[i, 0], pos[i, 1], radius[i], xjx, xjy, radius[j], potential)
