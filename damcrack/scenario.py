@@ -686,6 +686,9 @@ class GrainsNumerics(_Strict):
     pressure_correction: Literal["auto", "incremental", "non-incremental"] = Field(
         "auto", description="incremental: steady states that do not depend on dt next to walls and open sides; auto uses it "
                 "there with implicit viscosity and the exact multiplier (or no particles)")
+    mirror_exact: bool = Field(False, description="bitwise mirror symmetry in x: x transforms by half-size products and "
+                               "the particles' momentum integrals as correctly rounded sums; needs the blend "
+                               "constraint and x sides of the same kind (walls or inflow)")
 
 
 class GrainsRun(_Strict):

@@ -52,6 +52,78 @@ def test_transform_solver_inverts_the_discrete_operator(kinds):
     assert np.allclose(got, x, atol=1e-10)
 
 
+@pytest.mark.parametrize("kinds", [("dct2", "dst1", "fft"), ("dst2", "dct2", "fft"), ("dst1", "dst2", "dct2")])
+@pytest.mark.parametrize("nx", [6, 7])
+def test_mirror_transform_inverts_the_operator_and_keeps_mirror_symmetry_to_the_bit(kinds, nx):
+    n = (nx, 5, 4)
+    h = 0.3
+    ops = [_laplacian_1d(k, m, h) for k, m in zip(kinds, n)]
+    eye = [np.eye(m) for m in n]
+    L = (np.kron(np.kron(ops[0], eye[1]), eye[2]) + np.kron(np.kron(eye[0], ops[1]), eye[2])
+         + np.kron(np.kron(eye[0], eye[1]), ops[2]))
+    alpha, beta = 1.0, -0.7
+    rng = np.random.default_rng(1)
+    x = rng.standard_normal(n)
+    rhs = (alpha * x.ravel() + beta * L @ x.ravel()).reshape(n)
+    solver = TransformSolver(n, kinds, h, mirror_axis0=True)
+    assert np.allclose(solver.solve(rhs, alpha, beta), x, atol=1e-10)
+    for sign in (1.0, -1.0):  # symmetric and antisymmetric data in x stay so, to the last bit
+        r = rng.standard_normal(n)
+        r = r + sign * r[::-1]
+        y = solver.solve(r, alpha, beta)
+        assert np.array_equal(y, sign * y[::-1])
+    with pytest.raises(InputError, match="mirror_exact"):
+        TransformSolver(n, ("fft", "dct2", "fft"), h, mirror_axis0=True)
+
+
+def test_exact_sum_is_correctly_rounded_and_independent_of_the_order():
+    import math
+
+    from damcrack.grains.kernels import exact_sum
+
+    rng = np.random.default_rng(2)
+    for trial in range(200):
+        v = rng.standard_normal(40) * 10.0 ** rng.integers(-20, 20, size=40)
+        v = np.concatenate([v, -v[:15], [1.0, 1e100, 1.0, -1e100]])
+        total = exact_sum(v, v.size)
+        assert total == math.fsum(v)
+        assert exact_sum(v[rng.permutation(v.size)], v.size) == total
+        assert exact_sum(-v, v.size) == -total
+    pairs = rng.standard_normal(30)
+    assert exact_sum(np.concatenate([pairs, -pairs[::-1]]), 60) == 0.0  # a plain sum is not 0 here
+    assert exact_sum(np.zeros(0), 0) == 0.0
+
+
+def _mirror_gaps(s):
+    p = s.particles
+    return (float(np.abs(s.u[0] + s.u[0][::-1]).max()), float(np.abs(s.u[1] - s.u[1][::-1]).max()),
+            float(np.abs(p.velocity[:, 0]).max()), float(np.abs(p.omega[:, 2]).max()))
+
+
+def test_in_line_dkt_release_stays_mirror_symmetric_to_the_bit():
+    """Two disks released in line on the channel's mid-plane (issue 7's grains.dkt): with
+    ``mirror_exact`` (the case's default) the flow and the disks stay mirror-symmetric to the
+    last bit; with the plain arithmetic the same steps break the symmetry at round-off (the
+    seed the tumbling instability amplifies to millimetres by 6 s)."""
+    plain = None
+    for mirror in (1, 0):
+        s = make_solver(build_case("dkt", {"offset_m": 0.0, "cells_per_diameter": 11, "mirror_exact": mirror}))
+        assert s.particles.position[0, 0] == 0.5 * s.grid.shape[0] * s.grid.spacing
+        for _ in range(25):
+            s.step()
+        assert s.particles.velocity[:, 1].min() < -1e-4  # falling
+        if mirror:
+            assert _mirror_gaps(s) == (0.0, 0.0, 0.0, 0.0)
+            assert np.all(s.particles.position[:, 0] == 0.5 * s.grid.shape[0] * s.grid.spacing)
+        else:
+            plain = _mirror_gaps(s)
+    assert max(plain) > 0.0
+    with pytest.raises(InputError, match="mirror_exact"):
+        FlowSolver(Grid((8, 8, 1), 0.1, boundaries=((WALL, WALL), (WALL, WALL), (PERIODIC, PERIODIC))),
+                   FluidProperties(1000.0, 1e-3), Particles([[0.4, 0.4, 0.0]], 0.25, 1100.0, True),
+                   numerics=Numerics(constraint="exact", viscous="backward-euler", mirror_exact=True))
+
+
 def test_pressure_kinds_follow_the_boundaries():
     g = Grid((8, 8, 8), 1.0, boundaries=((INFLOW, OUTFLOW), (WALL, WALL), (PERIODIC, PERIODIC)))
     assert pressure_kinds(g) == ("dct4", "dct2", "fft")

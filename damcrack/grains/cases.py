@@ -252,7 +252,7 @@ def dkt_case(params: dict | None = None) -> GrainCase:
 
     params = dict(params or {})
     _check_params(params, {"cells_per_diameter", "end_time_s", "offset_m", "cfl", "contact_stiffness_n_per_m",
-                           "restitution", "friction", "lubrication"}, "dkt")
+                           "restitution", "friction", "lubrication", "mirror_exact"}, "dkt")
     cpd = _param(params, "cells_per_diameter", 12, 6, 64, integer=True)
     end = _param(params, "end_time_s", 6.0, 1e-4, 30.0)
     offset = _param(params, "offset_m", 1e-5, -1e-3, 1e-3)
@@ -261,18 +261,23 @@ def dkt_case(params: dict | None = None) -> GrainCase:
     e = _param(params, "restitution", 0.5, 0.01, 1.0)
     mu = _param(params, "friction", 0.1, 0.0, 2.0)
     lub = bool(_param(params, "lubrication", 0, 0, 1, integer=True))  # 1: lubrication below one cell
+    # 1: bitwise mirror symmetry in x (Numerics.mirror_exact), so that an in-line release stays in line
+    mirror = bool(_param(params, "mirror_exact", 1, 0, 1, integer=True))
     d = 0.002
     h = d / cpd
     nx, ny = int(round(0.02 / h)), int(round(0.08 / h))
     grid = Grid((nx, ny, 1), h, boundaries=((WALL, WALL), (WALL, WALL), (PERIODIC, PERIODIC)))
     rho_f = 1000.0
     nu = 1e-6
-    # the leading (lower) disk and the trailing one, offset sideways by 0.001 cm in the paper
-    pos = [[0.01, 0.068, 0.0], [0.01 - offset, 0.072, 0.0]]
+    # the leading (lower) disk and the trailing one, offset sideways by 0.001 cm in the paper;
+    # x on the grid's mid-plane as the mirror-exact integrals take it ((nx/2) h: 0.01 m to the
+    # last bit at 12 cells per diameter, one bit off at 11)
+    mid = 0.5 * nx * h
+    pos = [[mid, 0.068, 0.0], [mid - offset, 0.072, 0.0]]
     particles = Particles(pos, d / 2, 1010.0, False)
     contacts = ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=e, friction=mu, lubrication=lub)
     return GrainCase("dkt", grid, FluidProperties(rho_f, rho_f * nu), particles,
-                     Numerics(cfl=cfl, dt_max=0.01, constraint="blend"),
+                     Numerics(cfl=cfl, dt_max=0.01, constraint="blend", mirror_exact=mirror),
                      RunControl(end_time=end, output_interval=0.01), gravity=(0.0, -9.81, 0.0),
                      info={"diameter": d, "kinematic_viscosity": nu, "offset": offset}, contacts=contacts)
 
@@ -490,7 +495,8 @@ def case_from_scenario(scn) -> GrainCase:
     n = scn.numerics
     numerics = Numerics(cfl=n.cfl, viscous=n.viscous, advection=n.advection, subsamples=n.subsamples,
                         dt_max=n.dt_max_s if n.dt_max_s is not None else math.inf, constraint=n.constraint,
-                        constraint_tolerance=n.constraint_tolerance, pressure_correction=n.pressure_correction)
+                        constraint_tolerance=n.constraint_tolerance, pressure_correction=n.pressure_correction,
+                        mirror_exact=n.mirror_exact)
     f = scn.fluid
     return GrainCase("custom", grid, FluidProperties(f.density_kg_per_m3, f.viscosity_pa_s), particles, numerics,
                      _run_control(scn.run, RunControl()), body_force=tuple(f.body_force_pa_per_m),

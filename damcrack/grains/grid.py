@@ -192,18 +192,83 @@ def _eigen_1d(kind: str, n: int, h: float) -> np.ndarray:
 _REAL = {"dct2": ("dct", 2), "dst2": ("dst", 2), "dct4": ("dct", 4), "dst4": ("dst", 4), "dst1": ("dst", 1)}
 
 
+class MirrorTransform:
+    """The orthonormal DCT-II, DST-II or DST-I along axis 0, computed so that it commutes with
+    the mirror i -> N - 1 - i to the bit.
+
+    These three transforms T satisfy T[k, N-1-i] = (-1)^k T[k, i]: the even modes see only the
+    mirror-symmetric part s_i = x_i + x_{N-1-i} of the data (and the middle entry when N is
+    odd), the odd modes only the antisymmetric part a_i = x_i - x_{N-1-i}. Both parts come out
+    of one addition each, so a mirrored input gives the same s and exactly -a; the half-size
+    products (dense, N/2 x N/2, taken from the first half of the transform's matrix only)
+    then give the same even modes and exactly the negated odd modes, and the inverse puts
+    x_i = E_i + O_i and x_{N-1-i} = E_i - O_i back. A mirror-symmetric field thus stays
+    symmetric to the last bit, and an antisymmetric one antisymmetric, which the fast
+    transforms (scipy.fft) do not guarantee: their DST-I of odd length breaks the symmetry in
+    the last bit (measured: 119 unknowns, 2e-22 on values of 1e-6). Cost O(N^2) per line
+    instead of O(N log N); used only with ``Numerics.mirror_exact``.
+    """
+
+    def __init__(self, kind: str, n: int):
+        fam, typ = _REAL[kind]
+        mat = (sfft.dct if fam == "dct" else sfft.dst)(np.eye(n), type=typ, axis=0, norm="ortho")  # mat[k, i]
+        self.n = n
+        self.half = n // 2
+        cols = list(range(self.half)) + ([self.half] if n % 2 else [])
+        self.even = np.ascontiguousarray(mat[0::2][:, cols])  # even modes: symmetric part (and the middle)
+        self.odd = np.ascontiguousarray(mat[1::2][:, : self.half])  # odd modes: antisymmetric part
+
+    def _parts(self, x):
+        h, n = self.half, self.n
+        lo, hi = x[:h], x[n - h:][::-1]
+        sym = lo + hi
+        if n % 2:
+            sym = np.concatenate([sym, x[h:h + 1]])
+        return sym, lo - hi
+
+    def forward(self, x: np.ndarray) -> np.ndarray:
+        shape = x.shape
+        flat = x.reshape(shape[0], -1)
+        sym, anti = self._parts(flat)
+        out = np.empty_like(flat)
+        out[0::2] = self.even @ sym
+        out[1::2] = self.odd @ anti
+        return out.reshape(shape)
+
+    def inverse(self, y: np.ndarray) -> np.ndarray:
+        shape = y.shape
+        flat = y.reshape(shape[0], -1)
+        h, n = self.half, self.n
+        e = self.even.T @ flat[0::2]
+        o = self.odd.T @ flat[1::2]
+        out = np.empty_like(flat)
+        out[:h] = e[:h] + o
+        out[n - h:] = (e[:h] - o)[::-1]
+        if n % 2:
+            out[h] = e[h]
+        return out.reshape(shape)
+
+
 class TransformSolver:
     """Solve ``(alpha + beta * Laplacian_h) x = rhs`` exactly by per-axis transforms.
 
     ``kinds[a]`` is one of "fft", "dct2", "dst2", "dct4", "dst4", "dst1" and ``n[a]`` the number
     of unknowns on that axis. The singular mode (alpha = 0, all axes fft/dct2) is set to zero,
-    which fixes the pressure's free constant.
+    which fixes the pressure's free constant. ``mirror_axis0``: axis 0's transform by
+    :class:`MirrorTransform` (bitwise mirror symmetry in x; its kind must be dct2, dst2 or dst1).
     """
 
-    def __init__(self, n: tuple[int, int, int], kinds: tuple[str, str, str], h: float, workers: int = -1):
+    def __init__(self, n: tuple[int, int, int], kinds: tuple[str, str, str], h: float, workers: int = -1,
+                 mirror_axis0: bool = False):
         self.n = tuple(int(v) for v in n)
         self.kinds = tuple(kinds)
         self.workers = workers
+        self.mirror = None
+        if mirror_axis0:
+            if kinds[0] not in ("dct2", "dst2", "dst1"):
+                raise InputError("numerics.mirror_exact", f"the x transform is {kinds[0]}",
+                                 "x sides of the same kind, walls or inflow (not periodic, not outflow)")
+            self.mirror = MirrorTransform(kinds[0], self.n[0])
         self.fft_axes = tuple(a for a in range(3) if kinds[a] == "fft" and self.n[a] > 1)
         self.real_axes = tuple(a for a in range(3) if kinds[a] != "fft")
         eig_axes = []
@@ -234,6 +299,9 @@ class TransformSolver:
         for a in self.real_axes:
             if self.n[a] == 1 and self.kinds[a] == "fft":
                 continue
+            if a == 0 and self.mirror is not None:
+                x = self.mirror.forward(x)
+                continue
             fam, typ = _REAL[self.kinds[a]]
             x = (sfft.dct if fam == "dct" else sfft.dst)(x, type=typ, axis=a, norm="ortho", workers=self.workers)
         if self.fft_axes:
@@ -243,6 +311,9 @@ class TransformSolver:
         else:
             x = x * self._inverse_symbol(alpha, beta)
         for a in reversed(self.real_axes):
+            if a == 0 and self.mirror is not None:
+                x = self.mirror.inverse(x)
+                continue
             fam, typ = _REAL[self.kinds[a]]
             x = (sfft.idct if fam == "dct" else sfft.idst)(x, type=typ, axis=a, norm="ortho", workers=self.workers)
         return x

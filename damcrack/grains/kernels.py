@@ -867,6 +867,111 @@ def particle_impulse(ux, uy, uz, starts, counts, local, frac, box_lo, list_posit
 
 
 @njit(cache=True)
+def exact_sum(values, n):
+    """The correctly rounded sum of ``values[:n]``: Shewchuk's (1997) non-overlapping partials
+    carry the exact sum, which is then rounded once, with the half-way correction (the algorithm
+    of Python's ``math.fsum``). The result depends on the set of values only, not their order,
+    so terms that cancel in exact pairs sum to exactly 0, and negated terms to exactly the
+    negated sum. Finite values only."""
+    partials = np.empty(64)  # a double's exponent range holds at most ~40 non-overlapping parts
+    m = 0
+    for j in range(n):
+        x = values[j]
+        i = 0
+        for k in range(m):
+            y = partials[k]
+            if abs(x) < abs(y):
+                x, y = y, x
+            hi = x + y
+            lo = y - (hi - x)
+            if lo != 0.0:
+                partials[i] = lo
+                i += 1
+            x = hi
+        partials[i] = x
+        m = i + 1
+    if m == 0:
+        return 0.0
+    k = m - 1
+    hi = partials[k]
+    lo = 0.0
+    while k > 0:
+        x = hi
+        k -= 1
+        y = partials[k]
+        hi = x + y
+        lo = y - (hi - x)
+        if lo != 0.0:
+            break
+    # the partials below decide a tie: round half away from the rounding of hi + lo
+    if k > 0 and ((lo < 0.0 and partials[k - 1] < 0.0) or (lo > 0.0 and partials[k - 1] > 0.0)):
+        y = lo * 2.0
+        x = hi + y
+        if y == x - hi:
+            hi = x
+    return hi
+
+
+@njit(parallel=True, cache=True)
+def particle_impulse_mirror(ux, uy, uz, starts, counts, local, frac, box_lo, list_position, origin, h, cells,
+                            periodic, velocity, omega, ndim, dv, impulse, angular, solid_volume):
+    """:func:`particle_impulse` with bitwise mirror symmetry (``Numerics.mirror_exact``). Two
+    things differ: each face's offset from the centre is taken from the box's mid-plane,
+    r = (i - G + half - n/2) h - (x_c - x_mid) with x_mid = origin + (n/2) h, so that two faces
+    placed symmetrically about a centre on the mid-plane (x_c = x_mid) get offsets of exactly
+    opposite sign (the usual ``origin + (i - G + half) h - x_c`` rounds the two differently,
+    and so does a division by h: 0.01 / (0.002 / 11) is not 55); and every integral is
+    the correctly rounded sum of its terms (:func:`exact_sum`), which cancels exactly where the
+    terms do. A mirror-symmetric flow about a particle on the plane then gives it exactly zero
+    sideways impulse and zero angular impulse, so it stays on the plane."""
+    mask = (1 << LOCAL_BITS) - 1
+    for p in prange(velocity.shape[0]):
+        U0, U1, U2 = velocity[p, 0], velocity[p, 1], velocity[p, 2]
+        W0, W1, W2 = omega[p, 0], omega[p, 1], omega[p, 2]
+        lo0, lo1, lo2 = box_lo[p, 0], box_lo[p, 1], box_lo[p, 2]
+        x0, x1, x2 = list_position[p, 0], list_position[p, 1], list_position[p, 2]
+        mid0, mid1, mid2 = 0.5 * cells[0], 0.5 * cells[1], 0.5 * cells[2]
+        d0 = x0 - (origin[0] + mid0 * h)
+        d1 = x1 - (origin[1] + mid1 * h)
+        d2 = x2 - (origin[2] + mid2 * h)
+        total = counts[p * 3] + counts[p * 3 + 1] + counts[p * 3 + 2]
+        moments = np.zeros((3, max(total, 1)))
+        nm = 0
+        for c in range(ndim):
+            arr = ux if c == 0 else (uy if c == 1 else uz)
+            n0, n1, n2, s1, s2 = _component_dims(cells[0], cells[1], cells[2], periodic[0], periodic[1], periodic[2], c)
+            seg = p * 3 + c
+            m = counts[seg]
+            jterms = np.empty(max(m, 1))
+            vterms = np.empty(max(m, 1))
+            for j in range(m):
+                k = starts[seg] + j
+                f = frac[k]
+                idx, _, _, _ = _face_at(local[k], c, lo0, lo1, lo2, x0, x1, x2, origin[0], origin[1], origin[2], h,
+                                        n0, n1, n2, s1, s2, periodic[0], periodic[1], periodic[2], ndim)
+                code = local[k]
+                rx = ((lo0 + (code & mask) - G + (0.0 if c == 0 else 0.5)) - mid0) * h - d0
+                ry = ((lo1 + ((code >> LOCAL_BITS) & mask) - G + (0.0 if c == 1 else 0.5)) - mid1) * h - d1
+                rz = 0.0
+                if ndim == 3:
+                    rz = ((lo2 + (code >> (2 * LOCAL_BITS)) - G + (0.0 if c == 2 else 0.5)) - mid2) * h - d2
+                du = f * (arr[idx] - _rigid(c, U0, U1, U2, W0, W1, W2, rx, ry, rz)) * dv
+                jterms[j] = du
+                vterms[j] = f * dv
+                L0, L1, L2 = _add_moment(c, du, rx, ry, rz, 0.0, 0.0, 0.0)
+                moments[0, nm] = L0
+                moments[1, nm] = L1
+                moments[2, nm] = L2
+                nm += 1
+            impulse[p, c] = exact_sum(jterms, m)
+            solid_volume[p, c] = exact_sum(vterms, m)
+        for c in range(ndim, 3):
+            impulse[p, c] = 0.0
+        for a in range(3):
+            angular[p, a] = exact_sum(moments[a], nm)
+
+
+@njit(cache=True)
 def rigid_kick(idx, mass, volume, inertia, rho, gravity, impulse, angular, force_external, torque_external, dt,
                velocity, omega, ndim):
     """New U, W of the free particles ``idx`` (not polyhedra: their inertia is a tensor) from the

@@ -97,6 +97,10 @@ class Numerics:
     # with implicit viscosity, a wall or open side, and the exact multiplier or no particles
     pressure_correction: str = "auto"
     constraint_tolerance: float = 1e-5  # constraint residual of the exact solve, relative to sqrt(n) max|u|
+    # bitwise mirror symmetry in x (the in-line drafting-kissing-tumbling release): the x
+    # transforms by grid.MirrorTransform and the particles' momentum integrals as correctly
+    # rounded sums (kernels.particle_impulse_mirror); "blend" constraint, x sides alike
+    mirror_exact: bool = False
 
 
 @dataclass
@@ -199,7 +203,9 @@ class FlowSolver:
         self._scratch_adv = [np.zeros(grid.component_shape(c)) for c in range(3)]
         self._scratch_lap = [np.zeros(grid.component_shape(c)) for c in range(3)]
         self._div = np.zeros(grid.shape)
-        self.pressure_solver = TransformSolver(grid.shape, pressure_kinds(grid), grid.spacing, self.numerics.workers)
+        mirror = bool(self.numerics.mirror_exact)
+        self.pressure_solver = TransformSolver(grid.shape, pressure_kinds(grid), grid.spacing, self.numerics.workers,
+                                               mirror_axis0=mirror)
         mode = self.numerics.viscous
         if mode == "auto":
             mode = "crank-nicolson"
@@ -225,6 +231,9 @@ class FlowSolver:
                              "'blend' with explicit viscosity, or numerics.viscous = 'crank-nicolson' or "
                              "'backward-euler'")
         self.constraint_mode = constraint
+        if mirror and constraint != "blend":
+            raise InputError("numerics.mirror_exact", f"with the {constraint!r} constraint",
+                             "the 'blend' constraint (Eq. 48), whose integrals the mirror-exact sums replace")
         # incremental pressure correction (module docstring): implicit viscosity, and the exact
         # multiplier or no particles at all
         no_bodies = self.particles.count == 0 and not self.tubes and self.flow_rate is None
@@ -245,7 +254,8 @@ class FlowSolver:
         if self.theta > 0:
             for c in range(self.ndim):
                 kinds, n = velocity_kinds(grid, c)
-                self.velocity_solvers.append(TransformSolver(n, kinds, grid.spacing, self.numerics.workers))
+                self.velocity_solvers.append(TransformSolver(n, kinds, grid.spacing, self.numerics.workers,
+                                                             mirror_axis0=mirror))
         self.periodic = np.array([grid.periodic(a) for a in range(3)])
         self.shape_arr = np.array(grid.shape, dtype=np.int64)
         self.origin = np.asarray(grid.origin, dtype=float)
@@ -634,7 +644,8 @@ class FlowSolver:
 
     def _face_integrals(self, velocity, omega, impulse, angular, solid_volume):
         """sum phi (u - u_s) dV and its moment per particle over the face lists (Eqs. 46-47)."""
-        kernels.particle_impulse(self.u[0].ravel(), self.u[1].ravel(), self.u[2].ravel(), self.face_starts,
+        kernel = kernels.particle_impulse_mirror if self.numerics.mirror_exact else kernels.particle_impulse
+        kernel(self.u[0].ravel(), self.u[1].ravel(), self.u[2].ravel(), self.face_starts,
                                  self.face_counts, self.face_local, self.face_frac, self.box_lo, self.face_position,
                                  self.origin, self.grid.spacing, self.shape_arr, self.periodic, velocity, omega,
                                  self.ndim, self.grid.cell_volume, impulse, angular, solid_volume)
@@ -681,9 +692,12 @@ class FlowSolver:
         integrals = None
         if not self._faces_valid or free.any():
             # the lists at t^n (the projection does not use them), and Eqs. 46-47's integrals over
-            # u~ in the same pass
-            integrals = (np.zeros((p.count, 3)), np.zeros((p.count, 3)), np.zeros((p.count, 3)))
-            self._update_boxes(integrals)
+            # u~ in the same pass (mirror-exact: by their own kernel, from the lists)
+            if self.numerics.mirror_exact:
+                self._update_boxes()
+            else:
+                integrals = (np.zeros((p.count, 3)), np.zeros((p.count, 3)), np.zeros((p.count, 3)))
+                self._update_boxes(integrals)
         self._rigid_velocities(dt, integrals)
         # positions (and contacts) first: Eq. 48 then imposes the post-contact rigid motion (the
         # face lists and their offsets are those of t^n, so the blend is unaffected by the move)

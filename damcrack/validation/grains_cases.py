@@ -756,19 +756,20 @@ def hagen_poiseuille():
             _order_row(name, "observed order (R = 6 h -> 12 h)", order, 2.0, 0.3, "second-order ghost points")]
 
 
-def dkt_run(offset_m: float, end_time: float = 6.0, cells_per_diameter: int = 12) -> dict:
+def dkt_run(offset_m: float, end_time: float = 6.0, cells_per_diameter: int = 12, mirror_exact: int = 1) -> dict:
     _, sm = run_case(build_case("dkt", {"offset_m": offset_m, "end_time_s": end_time,
-                                        "cells_per_diameter": cells_per_diameter}))
+                                        "cells_per_diameter": cells_per_diameter, "mirror_exact": mirror_exact}))
     return sm
 
 
-@case("grains.dkt", quick=False,
-      known_miss="released exactly in line, round-off (a sideways velocity of 1e-21 m/s after one step) seeds the "
-                 "tumbling instability: 1.5e-7 m at 3 s and 2.9e-3 to 6.3e-3 m by 6 s, against the 1e-10 m the issue asks")
+@case("grains.dkt", quick=False)
 def dkt():
     """Drafting, kissing and tumbling of two disks (Glowinski et al. 2001) with DEM contacts
     sub-stepped inside the fluid step: the trailing disk catches up and touches the leading one,
-    and their order swaps before t = 6 s; released exactly in line, the pair stays on the axis."""
+    and their order swaps before t = 6 s; released exactly in line, the pair stays on the axis.
+    The case runs with ``Numerics.mirror_exact`` (bitwise mirror symmetry); the in-line release
+    with the plain arithmetic is a comparison row: round-off (a sideways velocity of 1e-21 m/s
+    after one step) seeds the tumbling instability there."""
     name = "grains.dkt"
     src = "Glowinski, Pan, Hesla, Joseph & Periaux (2001) J. Comput. Phys. 169; Fortes, Joseph & Lundgren (1987)"
     off = dkt_run(1e-5)
@@ -783,7 +784,15 @@ def dkt():
     inline = dkt_run(0.0)
     rows.append(Row(name, "largest sideways displacement, disks released in line", inline["dkt_max_lateral_displacement_m"],
                     0.0, "m", "below 1e-10", bool(inline["dkt_max_lateral_displacement_m"] < 1e-10),
-                    "symmetry of the discretisation", f"smallest gap {inline['dkt_min_gap_over_d']:.2e} d"))
+                    "symmetry of the discretisation", f"mirror-exact arithmetic; smallest gap "
+                    f"{inline['dkt_min_gap_over_d']:.2e} d"))
+    plain = dkt_run(0.0, mirror_exact=0)
+    # reported, not judged (a difference relative to the reference 0 would mean nothing)
+    rows.append(Row(name, "largest sideways displacement, in line, plain arithmetic",
+                    plain["dkt_max_lateral_displacement_m"], 0.0, "m", "comparison only", True,
+                    "symmetry of the discretisation; round-off seeds the tumbling instability",
+                    f"mirror_exact = 0: the fast transforms and plain sums; smallest gap "
+                    f"{plain['dkt_min_gap_over_d']:.2e} d", kind="comparison"))
     return rows
 
 
