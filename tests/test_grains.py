@@ -124,6 +124,32 @@ def test_in_line_dkt_release_stays_mirror_symmetric_to_the_bit():
                    numerics=Numerics(constraint="exact", viscous="backward-euler", mirror_exact=True))
 
 
+def test_mirror_exact_keeps_two_spheres_in_a_closed_box_symmetric_in_3d():
+    """The same in 3D: two spheres on the box's x mid-plane, one above the other, falling with
+    contacts; u_x antisymmetric, u_y and u_z symmetric, no sideways motion and no spin about y
+    or z, to the bit (and not so with the plain arithmetic)."""
+    from damcrack.grains.contacts import ContactMaterial
+
+    h = 1e-4
+    g = Grid((20, 20, 40), h, boundaries=((WALL, WALL), (WALL, WALL), (WALL, WALL)))
+    mid = 0.5 * 20 * h
+    gaps = {}
+    for mirror in (True, False):
+        parts = Particles([[mid, 0.00093, 0.0025], [mid, 0.00107, 0.0031]], 0.0003, 1100.0, False)
+        s = FlowSolver(g, FluidProperties(1000.0, 1e-3), parts, gravity=(0.0, 0.0, -9.81),
+                       numerics=Numerics(constraint="blend", mirror_exact=mirror),
+                       contacts=ContactMaterial(model="linear", normal_stiffness=10.0, restitution=0.5, friction=0.1))
+        for _ in range(30):
+            s.step()
+        p = s.particles
+        assert p.velocity[:, 2].max() < -0.01
+        gaps[mirror] = (float(np.abs(s.u[0] + s.u[0][::-1]).max()), float(np.abs(s.u[1] - s.u[1][::-1]).max()),
+                        float(np.abs(s.u[2] - s.u[2][::-1]).max()), float(np.abs(p.velocity[:, 0]).max()),
+                        float(np.abs(p.omega[:, 1:]).max()))
+    assert gaps[True] == (0.0,) * 5
+    assert max(gaps[False]) > 0.0
+
+
 def test_pressure_kinds_follow_the_boundaries():
     g = Grid((8, 8, 8), 1.0, boundaries=((INFLOW, OUTFLOW), (WALL, WALL), (PERIODIC, PERIODIC)))
     assert pressure_kinds(g) == ("dct4", "dct2", "fft")
