@@ -566,22 +566,64 @@ def test_mean_depth_potential_force_is_minus_the_energy_gradient():
             dem = DEM(p, MDP, walls=[wall])
             _press(dem, 0, (0.0, -1.0) if name != "drum" else (0.0, 1.0), 0.04 * mm)
             assert _gradient_error(dem, [0]) < 1e-5, (name, disk)
-    # polylines (polygons): across a straight joint and a ridge (one contact of the joined pieces),
-    # and a flat block in a shallow valley (two contacts, one per side)
+    # polylines (polygons): across a straight joint, a ridge and a 15 deg valley (one contact of the
+    # joined pieces each: the flat block in the valley touches both sides apart, l = 0), and the
+    # same block in a 60 deg valley (a corner: two contacts, one per side)
     lines = {"straight": [(-3 * mm, 0.0), (-0.1 * mm, 0.0), (0.2 * mm, 0.0), (3 * mm, 0.0)],
              "ridge": [(-3 * mm, -0.6 * mm), (0.1 * mm, 0.0), (3 * mm, -0.5 * mm)],
-             "valley": [(-3 * mm, 0.4 * mm), (0.0, 0.0), (3 * mm, 0.4 * mm)]}
+             "valley": [(-3 * mm, 0.4 * mm), (0.0, 0.0), (3 * mm, 0.4 * mm)],
+             "corner": [(-3 * mm, 3 * mm * math.tan(math.radians(30))), (0.0, 0.0),
+                        (3 * mm, 3 * mm * math.tan(math.radians(30)))]}
     block = np.array([[-1.0, -0.2], [1.0, -0.2], [1.0, 0.2], [-1.0, 0.2]]) * mm
     for name, pts in lines.items():
-        shape, angle = (block, 0.0) if name == "valley" else (_hull(rng, 7), rng.uniform(0, 2 * math.pi))
-        p = Particles.polygons([[0.05 * mm, 1.5 * mm, 0.0]], [shape], 2500.0, angle=angle)
+        flat = name in ("valley", "corner")
+        shape, angle = (block, 0.0) if flat else (_hull(rng, 7), rng.uniform(0, 2 * math.pi))
+        # (centred over the corner, whose two sides the block's corners then meet at once)
+        p = Particles.polygons([[(0.0 if name == "corner" else 0.05) * mm, 1.5 * mm, 0.0]], [shape], 2500.0,
+                               angle=angle)
         p.ndim, p.depth = 2, mm
         dem = DEM(p, MDP, walls=ct.polyline_walls(pts))
         _press(dem, 0, (0.0, -1.0), 0.03 * mm)
         dem._rebuild()
         dem._refresh_forces()
-        assert int(dem.stats_arr[1]) == (2 if name == "valley" else 1), name
+        assert int(dem.stats_arr[1]) == (2 if name == "corner" else 1), name
         assert _gradient_error(dem, [0]) < 1e-5, name
+
+
+@pytest.mark.parametrize("model", ["mean-depth-potential", "linear"])
+def test_a_face_across_a_shallow_valley_is_one_contact_as_on_a_plane(model):
+    """A 2 x 0.4 mm block lying flat across the joint of a polyline that turns towards it (a
+    valley). Pressed 0.03 mm below a joint turning 0.01 deg, it crosses the pieces' shared side:
+    one contact under both laws, with the straight floor's energy to the 0.3 % the valley's slope
+    adds to the overlap (each side its own contact would double it). Held 0.01 mm above the joint
+    of a 5 deg valley, it meets the two sides apart: the conservative law still makes it one
+    contact (l = 0: the energy stays continuous when the block comes down onto the joint), whose
+    force is minus its energy's gradient; the linear law there makes two."""
+    mm = 1e-3
+    block = np.array([[-1.0, -0.2], [1.0, -0.2], [1.0, 0.2], [-1.0, 0.2]]) * mm
+    material = ct.ContactMaterial(model=model, normal_stiffness=1e3, restitution=1.0, friction=0.0)
+
+    def vee(turn_deg):
+        rise = 3 * mm * math.tan(math.radians(turn_deg / 2))
+        return ct.polyline_walls([(-3 * mm, rise), (0.0, 0.0), (3 * mm, rise)])
+
+    result = {}
+    for name, walls, y in (("straight", vee(0.0), 0.17 * mm), ("nearly straight", vee(0.01), 0.17 * mm),
+                           ("5 deg, apart", vee(5.0), 0.21 * mm)):
+        p = Particles.polygons([[0.0, y, 0.0]], [block], 2500.0)
+        p.ndim, p.depth = 2, mm
+        dem = DEM(p, material, walls=walls, overlap_tolerance=0.5)
+        dem._rebuild()
+        dem._refresh_forces()
+        result[name] = (float(dem.energy[0]), int(dem.stats_arr[1]))
+        if name == "5 deg, apart" and model == "mean-depth-potential":
+            assert _gradient_error(dem, [0]) < 1e-5
+    assert result["straight"][1] == result["nearly straight"][1] == 1
+    assert result["5 deg, apart"][1] == (1 if model == "mean-depth-potential" else 2)
+    if model == "mean-depth-potential":
+        # the sliver 2 x 0.03 mm: S = 6e-8 m^2, H = 2.03 mm, energy k (S / H)^2 / 2
+        assert result["straight"][0] == pytest.approx(0.5e3 * (2 * mm * 0.03 * mm / (2.03 * mm)) ** 2, rel=1e-9)
+        assert result["nearly straight"][0] == pytest.approx(result["straight"][0], rel=1e-2)
 
 
 def test_mean_depth_potential_inputs():

@@ -1123,6 +1123,39 @@ def polyline_hill_slide(model: str = "mean-depth-potential", size: float = 1e-3,
     return {"energy_drift": worst, "final_x": float(part.position[0, 0]), "steps": dem.steps}
 
 
+def valley_face_rest(turn_deg: float = 0.01, depth: float = 3e-5) -> dict:
+    """A 2 x 0.4 mm block (1 mm slab) lying flat across the joint of a polyline valley that turns
+    ``turn_deg`` towards it, and on a straight floor, under the mean-depth-potential law with the
+    stiffness k = m g / ``depth``: the static rest height of each (the vertical contact force
+    equals the weight; Brent's method on the force), and the mean depths S/H there. Returns their
+    ratio (valley / floor) and the wall contacts at rest on the valley."""
+    from scipy.optimize import brentq
+
+    mm = 1e-3
+    block = np.array([[-1.0, -0.2], [1.0, -0.2], [1.0, 0.2], [-1.0, 0.2]]) * mm
+    rise = 3 * mm * math.tan(math.radians(turn_deg / 2))
+    out = {}
+    for name, pts in (("floor", [(-3 * mm, 0.0), (3 * mm, 0.0)]), ("valley", [(-3 * mm, rise), (0.0, 0.0), (3 * mm, rise)])):
+        part = _polygon_particles(np.array([[0.0, 0.2 * mm, 0.0]]), [block], GLASS["density"])
+        weight = float(part.mass[0]) * 9.81
+        mat = ct.ContactMaterial(model="mean-depth-potential", normal_stiffness=weight / depth, restitution=1.0,
+                                 friction=0.0)
+        dem = DEM(part, mat, walls=ct.polyline_walls(pts), overlap_tolerance=1.0)
+
+        def excess(y):
+            part.position[0, 1] = y
+            dem._rebuild()
+            dem._refresh_forces()
+            return float(dem.force[0, 1]) - weight
+
+        y = brentq(excess, 0.2 * mm - 4 * depth, 0.2 * mm + rise, xtol=1e-15, rtol=1e-14)
+        excess(y)
+        # the mean depth S / H from the stored energy k (S/H)^2 / 2
+        out[name] = (math.sqrt(2.0 * float(dem.energy[0]) / mat.normal_stiffness), int(dem.stats_arr[1]), y)
+    return {"depth_ratio": out["valley"][0] / out["floor"][0], "valley_contacts": out["valley"][1],
+            "floor_depth": out["floor"][0], "valley_depth": out["valley"][0]}
+
+
 def squares_and_disks(squares, disks, side: float = 1e-3, radius: float = 5e-4, fixed_squares: bool = False):
     """Axis-aligned squares (side ``side``) centred at ``squares`` and disks (``radius``) at
     ``disks``, in one 2D set (depth = side; squares first)."""

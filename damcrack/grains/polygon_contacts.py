@@ -31,9 +31,10 @@ Dynamics, ch. 3), is used:
     its energy allows; the linear law (at the centroid, on the chord) is not derived from a
     potential, and an elastic cluster gains or loses a few per cent of its energy with it
     (docs/dem.md). The dashpot is the linear law's, alpha(e) sqrt(m* k_n), along n at the force's
-    point. On segment walls (polylines) the pieces joined over straight or convex joints are one
-    contact, their union's half-perimeter the pieces' less the shared sides inside the grain;
-    each side of a valley is its own contact (polygons only: disks there are refused);
+    point. On segment walls (polylines) the pieces of a joint that is not a corner (straight,
+    convex, or a valley turning less than ``MERGE_TURN``) are one contact, their union's
+    half-perimeter the pieces' less the shared sides inside the grain; each side of a corner is
+    its own contact (polygons only: disks there are refused);
   - Hertz has no meaning for flat faces and is refused;
 * v_n and the tangential slip are those of the two material points at the contact point
   (v + omega x r for each body), so rotation counts;
@@ -1269,18 +1270,6 @@ def _merges(walls, w, nxt):
 
 
 @njit(cache=True)
-def _ridge(walls, w, nxt):
-    """Whether the joint of segment w and the next one ``nxt`` is straight (to rounding) or convex:
-    there a grain over both pieces always crosses their shared side, so that the two are one
-    contact without a jump of the mean-depth-potential law's energy. (In a valley a grain can
-    touch both sides apart and then join them, which would change the energy at once.)"""
-    t1x, t1y = walls[w, 3] - walls[w, 1], walls[w, 4] - walls[w, 2]
-    t2x, t2y = walls[nxt, 3] - walls[nxt, 1], walls[nxt, 4] - walls[nxt, 2]
-    cross = t1x * t2y - t1y * t2x
-    return cross <= 1e-12 * math.sqrt((t1x * t1x + t1y * t1y) * (t2x * t2x + t2y * t2y))
-
-
-@njit(cache=True)
 def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, whist, dt, force, torque, energy, buf,
                       far, seg):
     """Grain i against the segment walls (polylines), vertices in rows 0-1 of ``buf``. Each
@@ -1289,8 +1278,9 @@ def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, 
     (:func:`_merges`), are one contact: the areas add, and so do the lengths of the grain's chord
     on each segment's line (the mean depth is their quotient); the normal is the area-weighted
     mean of the pieces' normals, the point the area-weighted centroid. So a grain across a joint of a straight polyline feels one line (the
-    mean-depth law is not additive: two pieces of depth delta alone would push 2 k delta), and a
-    grain in a valley touching both sides apart feels two contacts. The history row of a contact
+    mean-depth law is not additive: two pieces of depth delta alone would push 2 k delta), and
+    under the linear law a grain in a valley touching both sides apart feels two contacts. The
+    history row of a contact
     is its first segment's (part 0); when the contact's first segment changes (a grain sliding
     over a joint) the slip moves with it, from a member's row or an out-of-contact neighbour's.
 
@@ -1298,8 +1288,9 @@ def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, 
     the pieces' areas summed and H half the perimeter of their union: the pieces' half-perimeters
     less, per joined joint, the length l of the shared side inside the grain
     (:func:`_side_length_rates`). The gradient (about the grain's centre) sums the pieces' rates
-    (:func:`_crossing_rates`) less those of the sides. Pieces join only over straight or convex
-    joints there (:func:`_ridge`); in a valley each side is its own contact.
+    (:func:`_crossing_rates`) less those of the sides. Under this law two pieces of a joint that
+    is not a corner always join, whether or not the grain crosses their shared side (l = 0 when it
+    does not; see the loop below); a sharp valley (a corner, :func:`_merges`) keeps two contacts.
     Returns (contacts, largest mean depth / inner radius)."""
     nw = walls.shape[0]
     nvi = nv[i]
@@ -1333,17 +1324,25 @@ def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, 
         nxt = int(walls[w, 12]) if walls[w, 0] == ct.SEGMENT else -1
         if seg[w, 0] > 0.0 and nxt >= 0 and seg[nxt, 0] > 0.0 and _merges(walls, w, nxt):
             pot = int(wprm[w, ct.P_MODEL]) == ct.MEAN_DEPTH_POTENTIAL
-            if pot and not _ridge(walls, w, nxt):
-                continue
-            if _meets_side(buf, nvi, px, py, reach, walls[w, 3], walls[w, 4], walls[w, 9], walls[w, 10],
-                           _segment_depth(walls, w, far)):
-                seg[w, 6] = 1.0  # joined to the next
-                if pot and nvi > 0:
+            meets = _meets_side(buf, nvi, px, py, reach, walls[w, 3], walls[w, 4], walls[w, 9], walls[w, 10],
+                                _segment_depth(walls, w, far))
+            if pot:
+                # the potential law joins the two pieces whenever both exist (straight joint, ridge
+                # or shallow valley), crossing the shared side or not: the union's half-perimeter
+                # H1 + H2 - l is continuous as the side's length l inside the grain leaves 0, so
+                # the energy never jumps, and a face across a shallow valley's joint is one contact,
+                # as stiff as on a plane (apart, each side alone would make it twice as stiff)
+                seg[w, 6] = 1.0
+                for c in range(4):
+                    seg[w, 16 + c] = 0.0
+                if meets and nvi > 0:
                     depth = min(_segment_depth(walls, w, far), _segment_depth(walls, nxt, far))
                     sl = _side_length_rates(buf, nvi, px, py, walls[w, 3], walls[w, 4], walls[w, 9], walls[w, 10],
                                             depth)
                     for c in range(4):
                         seg[w, 16 + c] = sl[c]
+            elif meets:
+                seg[w, 6] = 1.0  # joined to the next
     contacts = 0
     worst = 0.0
     base = 2 * i * nw

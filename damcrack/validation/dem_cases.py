@@ -537,11 +537,19 @@ def polyline_walls():
     rows.append(Row(name, "1 x 0.6 mm rectangle sliding elastic and frictionless over a polyline (a valley, a straight "
                           "joint, two ridges) under gravity, mean-depth-potential: largest abs(E - E0) / E0",
                     out["energy_drift"], 0.0, "-", "below 1e-3", bool(out["energy_drift"] < 1e-3),
-                    "energy conservation (joined pieces over straight and convex joints; a valley's sides apart)",
+                    "energy conservation (joined pieces over every joint that is not a corner)",
                     f"{out['steps']} steps at t_c/50, to x = {out['final_x'] * 1e3:.2f} mm"))
     rows.append(Row(name, "the same with the linear law: largest abs(E - E0) / E0", drift["linear"]["energy_drift"],
                     0.0, "-", "comparison only", True, "energy conservation (the linear law is not derived from a "
                     "potential)", "", kind="comparison"))
+    out = ex.valley_face_rest(1.0)
+    rows.append(relative_row(name, "2 x 0.4 mm block resting flat across a 1 deg polyline valley's joint, "
+                             "mean-depth-potential: mean depth S/H at rest / on a straight floor", out["depth_ratio"],
+                             1.0, "-", 0.01, "as stiff as a plane: the valley's two pieces are one contact (each "
+                             "side its own contact would carry the weight at about half the depth); the valley's "
+                             "slope adds 0.2 %", f"{out['valley_contacts']} wall contact(s) at rest; floor "
+                             f"{out['floor_depth'] * 1e3:.5f} mm"))
+    rows[-1].passed = rows[-1].passed and out["valley_contacts"] == 1
     return rows
 
 
