@@ -588,6 +588,25 @@ def test_mean_depth_potential_force_is_minus_the_energy_gradient():
         dem._refresh_forces()
         assert int(dem.stats_arr[1]) == (2 if name == "corner" else 1), name
         assert _gradient_error(dem, [0]) < 1e-5, name
+    # the disks of a polygon set on the same polylines: over the joint (one contact; across the
+    # shared side, and in the valley also held above the joint, touching both sides apart) and in
+    # the corner (two contacts)
+    for name, pts in lines.items():
+        # (x, y or None: pressed 0.03 mm past the first touch): in the 15 deg valley a disk touching
+        # both sides has its lowest point r (1 / cos 7.6 deg - 1) = 5.3 um above the joint; at 3 um
+        # it meets the two sides apart
+        spots = {"valley": ((0.05 * mm, None), (0.0, 0.603 * mm)), "corner": ((0.0, None),)}
+        for x, y in spots.get(name, ((0.05 * mm, None), (0.3 * mm, None))):
+            p = Particles.concatenate([Particles(np.array([[x, y or 1.5 * mm, 0.0]]), 0.6 * mm, 2500.0, False),
+                                       Particles.polygons([[8.0 * mm, 5.0 * mm, 0.0]], [block], 2500.0)])
+            p.ndim, p.depth = 2, mm
+            dem = DEM(p, MDP, walls=ct.polyline_walls(pts))
+            if y is None:
+                _press(dem, 0, (0.0, -1.0), 0.03 * mm)
+            dem._rebuild()
+            dem._refresh_forces()
+            assert int(dem.stats_arr[1]) == (2 if name == "corner" else 1), (name, x)
+            assert _gradient_error(dem, [0]) < 1e-5, (name, x)
 
 
 @pytest.mark.parametrize("model", ["mean-depth-potential", "linear"])
@@ -629,9 +648,7 @@ def test_a_face_across_a_shallow_valley_is_one_contact_as_on_a_plane(model):
 def test_mean_depth_potential_inputs():
     vee = ct.polyline_walls([(-1e-3, 0.0), (0.0, -1e-3), (1e-3, 0.0)])
     DEM(ex.squares_and_disks([[0.0, 0.0, 0.0]], []), MDP, walls=vee)  # polygons on segments: taken
-    p = ex.squares_and_disks([[0.0, 0.0, 0.0]], [[3e-3, 0.0, 0.0]])
-    with pytest.raises(InputError, match="walls.kind.*disks"):
-        DEM(p, MDP, walls=vee)
+    DEM(ex.squares_and_disks([[0.0, 0.0, 0.0]], [[3e-3, 0.0, 0.0]]), MDP, walls=vee)  # and their disks
     disks = ex.squares_and_disks([], [[0.0, 0.0, 0.0]])
     with pytest.raises(InputError, match="contacts.model"):
         DEM(disks, MDP)

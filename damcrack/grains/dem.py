@@ -267,7 +267,7 @@ class DEM:
                              "shapes",
                              "spheres/disks, or 2D convex polygons and ellipses (with or without disks) only")
         if self.polygons:
-            _check_polygon_contacts(material, walls, bool(np.any(p.shape_id == SPHERE)))
+            _check_polygon_contacts(material, walls)
             if np.any(ellipse) and material.model != "mean-depth-potential":
                 raise InputError("contacts.model", f"{material.model} with ellipses (their contacts are those of "
                                  f"their inscribed {ELLIPSE_SIDES}-gons, and a many-sided polygon rocking on its "
@@ -561,7 +561,7 @@ class DEM:
         return float(self.energy[0] - (self.mass[free, None] * p.position[free] * self.gravity).sum())
 
 
-def _check_polygon_contacts(material: ct.ContactMaterial, walls, disks: bool = False) -> None:
+def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
     """What the polygon contact supports: area-based normal laws, sliding friction, plane walls
     (a hole is a slot), cylinders along z (circles in the plane), cones with the axis in the
     plane (a hopper's two sides) and segments (polylines)."""
@@ -585,12 +585,6 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls, disks: bool = F
         if w.material is not None and w.material.model == "hertz":
             raise InputError("walls.material.model", "hertz with polygons",
                              "linear, overlap-volume or mean-depth-potential")
-        model = (w.material or material).model
-        if w.kind == "segment" and model == "mean-depth-potential" and disks:
-            raise InputError("walls.kind", "segment walls (polylines) with the mean-depth-potential law and disks in "
-                             "the set (a disk's merged contact over a joint is not written yet)", "polygons and "
-                             "ellipses alone on segments with mean-depth-potential; disks on segments with linear or "
-                             "overlap-volume")
 
 
 def hertz_contact_time(mstar: float, rstar: float, estar: float, impact_velocity: float) -> float:

@@ -1070,12 +1070,14 @@ def polygon_cluster(count: int = 36, restitution: float = 1.0, friction: float =
 
 
 def polyline_plane_equivalence(count: int = 300, model: str = "mean-depth-potential", press: float = 3e-5,
-                               size: float = 1e-3, seed: int = 11) -> dict:
+                               size: float = 1e-3, seed: int = 11, disks: bool = False) -> dict:
     """Random convex polygons (hulls of 3 to 7 random points on a circle of diameter ``size``, at
     random angles and places) with their lowest vertex ``press`` into a straight floor of four
     segments, whose joints lie under them, and into the plane y = 0 in the same pose: the largest
     relative differences of the elastic energy, the force and the torque (over the largest force
-    times 1 mm), and the largest number of contacts on the polyline (1: one contact over joints)."""
+    times 1 mm), and the largest number of contacts on the polyline (1: one contact over joints).
+    With ``disks``: disks of diameter 0.4 to 1.6 ``size`` (each in a polygon set, with a square far
+    off) pressed 0.1 to 3.3 ``press`` in."""
     rng = np.random.default_rng(seed)
     mat = ct.ContactMaterial(model=model, normal_stiffness=1.0e3, restitution=1.0, friction=0.0)
     floor = ct.polyline_walls([(-4 * size, 0.0), (-0.35 * size, 0.0), (0.0, 0.0), (0.3 * size, 0.0), (4 * size, 0.0)])
@@ -1083,17 +1085,32 @@ def polyline_plane_equivalence(count: int = 300, model: str = "mean-depth-potent
     worst_e = worst_f = 0.0
     most = 0
     for _ in range(count):
-        verts = _circle_hull(rng, int(rng.integers(3, 8)), size)
-        x0, angle = rng.uniform(-0.5, 0.5) * size, rng.uniform(0, 2 * math.pi)
         out = []
-        for walls in (floor, plane):
-            part = _polygon_particles(np.array([[x0, 2.0 * size, 0.0]]), [verts], GLASS["density"], angle=np.array([angle]))
-            dem = DEM(part, mat, walls=walls)
-            dem._refresh_forces()
-            part.position[0, 1] -= dem.world_vertices[0, :dem.n_vertices[0], 1].min() + press
-            dem._rebuild()
-            dem._refresh_forces()
-            out.append((float(dem.energy[0]), dem.force[0, :2].copy(), float(dem.torque[0, 2]), int(dem.stats_arr[1])))
+        if disks:
+            radius = rng.uniform(0.2, 0.8) * size
+            x0, depth = rng.uniform(-0.5, 0.5) * size, rng.uniform(0.1, 3.3) * press
+            for walls in (floor, plane):
+                part = squares_and_disks([[8.0 * size, 5.0 * size, 0.0]], [[x0, radius - depth, 0.0]], side=size,
+                                         radius=radius)
+                dem = DEM(part, mat, walls=walls, overlap_tolerance=1.0)
+                dem._rebuild()
+                dem._refresh_forces()
+                # the disk comes after the square
+                out.append((float(dem.energy[0]), dem.force[1, :2].copy(), float(dem.torque[1, 2]),
+                            int(dem.stats_arr[1])))
+        else:
+            verts = _circle_hull(rng, int(rng.integers(3, 8)), size)
+            x0, angle = rng.uniform(-0.5, 0.5) * size, rng.uniform(0, 2 * math.pi)
+            for walls in (floor, plane):
+                part = _polygon_particles(np.array([[x0, 2.0 * size, 0.0]]), [verts], GLASS["density"],
+                                          angle=np.array([angle]))
+                dem = DEM(part, mat, walls=walls)
+                dem._refresh_forces()
+                part.position[0, 1] -= dem.world_vertices[0, :dem.n_vertices[0], 1].min() + press
+                dem._rebuild()
+                dem._refresh_forces()
+                out.append((float(dem.energy[0]), dem.force[0, :2].copy(), float(dem.torque[0, 2]),
+                            int(dem.stats_arr[1])))
         (e1, f1, t1, c1), (e2, f2, t2, _) = out
         scale = float(np.abs(f2).max())
         worst_e = max(worst_e, abs(e1 - e2) / e2)

@@ -34,7 +34,7 @@ Dynamics, ch. 3), is used:
     point. On segment walls (polylines) the pieces of a joint that is not a corner (straight,
     convex, or a valley turning less than ``MERGE_TURN``) are one contact, their union's
     half-perimeter the pieces' less the shared sides inside the grain; each side of a corner is
-    its own contact (polygons only: disks there are refused);
+    its own contact (polygons and the disks of a polygon set);
   - Hertz has no meaning for flat faces and is refused;
 * v_n and the tangential slip are those of the two material points at the contact point
   (v + omega x r for each body), so rotation counts;
@@ -412,15 +412,31 @@ def _circle_polygon(P, row, n, ccx, ccy, r, dx, dy, disk_is_a, exterior, rates):
         a2 = ex * ex + ey * ey
         if a2 <= 0.0:
             continue
-        b1 = ax * ex + ay * ey
-        c0 = ax * ax + ay * ay - r2
-        disc = b1 * b1 - a2 * c0
         t1 = 2.0
         t2 = 2.0
+        # the crossings |a + t e| = r, solved from the edge's end nearer the centre: from the far
+        # end of a long edge (a wall's part reaches 1e3 radii) |a|^2 - r^2 carries an error of
+        # eps |a|^2, which put a crossing near that end eps |a| / (2 r) out (1e-13 m for a disk of
+        # 0.5 mm; its mean depth 2e-10 off)
+        bx = ax + ex
+        by = ay + ey
+        if ax * ax + ay * ay <= bx * bx + by * by:
+            b1 = ax * ex + ay * ey
+            c0 = ax * ax + ay * ay - r2
+            disc = b1 * b1 - a2 * c0
+            if disc > 0.0:
+                sq = math.sqrt(disc)
+                t1 = (-b1 - sq) / a2
+                t2 = (-b1 + sq) / a2
+        else:  # s = 1 - t from the end b: |b - s e| = r
+            b1 = -(bx * ex + by * ey)
+            c0 = bx * bx + by * by - r2
+            disc = b1 * b1 - a2 * c0
+            if disc > 0.0:
+                sq = math.sqrt(disc)
+                t1 = 1.0 - (-b1 + sq) / a2
+                t2 = 1.0 - (-b1 - sq) / a2
         if disc > 0.0:
-            sq = math.sqrt(disc)
-            t1 = (-b1 - sq) / a2
-            t2 = (-b1 + sq) / a2
             for t in (t1, t2):
                 if 0.0 <= t < 1.0:
                     if found < 8:
@@ -844,9 +860,11 @@ def _segment_piece(P, n, px, py, radius, walls, w, far, rates):
     down to the shared side, or across the side twice where a corner pokes past it); L_overlap
     is that overlap chord. Where the grain reaches past a free end it presses that edge: the
     normal is then perpendicular to the overlap chord and L = L_overlap, as at a slot's edge.
-    With ``rates`` (polygons only) the outlines' crossings are left in rows 8-9 and 12-15 for
-    :func:`_crossing_rates`; also returned: their number and delta^2 / 2 of the piece alone
-    (0 without a chord), from which its half-perimeter is S / delta."""
+    With ``rates`` the outlines' crossings of a polygon are left in rows 8-9 and 12-15 for
+    :func:`_crossing_rates`; also returned: their number, delta^2 / 2 of the piece alone (0
+    without a chord), from which its half-perimeter is S / delta, and for a disk the rates of the
+    piece's area and perimeter (sx, sy, st, px, py, pt; :func:`_circle_polygon`'s, the turn about
+    the disk's centre, which changes neither), zeros otherwise."""
     ex, ey, fx, fy = walls[w, 1], walls[w, 2], walls[w, 3], walls[w, 4]
     nwx, nwy = walls[w, 5], walls[w, 6]
     depth = _segment_depth(walls, w, far)
@@ -860,9 +878,18 @@ def _segment_piece(P, n, px, py, radius, walls, w, far, rates):
                                     + math.sqrt(walls[w, 9] ** 2 + walls[w, 10] ** 2))
     found = 0
     qe = 0.0
+    dsx = dsy = dpx = dpy = 0.0
     if rates and n > 0:
         s, cx, cy, nx, ny, chord, found, _, _, _, _, _, qe = _overlap(P, n, 4, nwx, nwy, px, py, radius,
                                                                       0.5 * (ex + fx), 0.5 * (ey + fy), reach, True)
+    elif rates:
+        s, cx, cy, nx, ny, chord, found, _, _, dsx, dsy, _, dpx, dpy, _, inside, arc = _circle_polygon(
+            P, 2, 4, px, py, radius, nwx, nwy, True, False, True)
+        if found >= 2 and chord > 0.0 and s > 0.0:
+            delta = s / (0.5 * (inside + arc))
+            qe = 0.5 * delta * delta
+        else:
+            dsx = dsy = dpx = dpy = 0.0
     else:
         s, cx, cy, nx, ny, chord, _, _, _, _, _, _ = _quad_overlap(P, n, px, py, radius, 0.5 * (ex + fx),
                                                                    0.5 * (ey + fy), reach, nwx, nwy, False)
@@ -885,7 +912,7 @@ def _segment_piece(P, n, px, py, radius, walls, w, far, rates):
             u0, u1 = _line_interval(P, n, px, py, radius, ex, ey, tx, ty, nwx, nwy)
             along = max(0.0, min(u1, length) - max(u0, 0.0))
             nx, ny = nwx, nwy
-    return s, cx, cy, nx, ny, along, chord, found, qe
+    return s, cx, cy, nx, ny, along, chord, found, qe, dsx, dsy, 0.0, dpx, dpy, 0.0
 
 
 @njit(cache=True)
@@ -940,6 +967,37 @@ def _side_length_rates(P, n, px, py, jx, jy, dx, dy, depth):
 
 
 @njit(cache=True)
+def _disk_side_length_rates(px, py, radius, jx, jy, dx, dy, depth):
+    """:func:`_side_length_rates` for a disk of ``radius`` at (px, py): its chord on the side's
+    line runs over t = m -+ w, m = (c - J) . s and w = sqrt(r^2 - h^2), h = (c - J) . n_s with
+    n_s = (-s_y, s_x); moving the centre moves the ends at s -+ (h / w) n_s (the turn about the
+    centre moves nothing). (l, lx, ly, 0)."""
+    size = math.sqrt(dx * dx + dy * dy)
+    sx, sy = dx / size, dy / size
+    length = depth * size
+    ox, oy = px - jx, py - jy
+    h = -ox * sy + oy * sx
+    if abs(h) >= radius:
+        return 0.0, 0.0, 0.0, 0.0
+    w = math.sqrt(radius * radius - h * h)
+    m = ox * sx + oy * sy
+    lo, hi = m - w, m + w
+    a = max(lo, 0.0)
+    b = min(hi, length)
+    if b <= a:
+        return 0.0, 0.0, 0.0, 0.0
+    f = h / w
+    lx = ly = 0.0
+    if hi < length:  # the far end: s - f n_s
+        lx += sx + f * sy
+        ly += sy - f * sx
+    if lo > 0.0:  # the near end: s + f n_s, subtracted
+        lx -= sx - f * sy
+        ly -= sy + f * sx
+    return b - a, lx, ly, 0.0
+
+
+@njit(cache=True)
 def _meets_side(P, n, px, py, radius, jx, jy, dx, dy, depth):
     """Whether the grain (rows 0-1, n vertices; n = 0: a disk) meets the joint's side, the
     segment from J = (jx, jy) to J + depth (dx, dy): then its overlaps with the two pieces either
@@ -960,7 +1018,8 @@ def segment_wall_overlap(px, py, n, cx0, cy0, radius, wall, far, buf):
         buf[0, k] = px[k]
         buf[1, k] = py[k]
     walls = wall.reshape(1, -1)
-    s, cx, cy, nx, ny, chord, _, _, _ = _segment_piece(buf, n, cx0, cy0, radius, walls, 0, far, False)
+    s, cx, cy, nx, ny, chord, _, _, _, _, _, _, _, _, _ = _segment_piece(buf, n, cx0, cy0, radius, walls, 0, far,
+                                                                        False)
     return s, cx, cy, nx, ny, chord
 
 
@@ -1309,17 +1368,18 @@ def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, 
         h = (px - ex) * walls[w, 5] + (py - ey) * walls[w, 6]
         if h < reach and along > -reach and along < length + reach:
             pot = int(wprm[w, ct.P_MODEL]) == ct.MEAN_DEPTH_POTENTIAL
-            s, cx, cy, nx, ny, chord, overlap_chord, found, qe = _segment_piece(buf, nvi, px, py, reach, walls, w,
-                                                                               far, pot)
+            s, cx, cy, nx, ny, chord, overlap_chord, found, qe, dsx, dsy, dst, dpx, dpy, dpt = _segment_piece(
+                buf, nvi, px, py, reach, walls, w, far, pot)
             if s > 0.0:
                 seg[w, 0], seg[w, 1], seg[w, 2], seg[w, 3], seg[w, 4], seg[w, 5] = s, cx, cy, nx, ny, chord
                 seg[w, 8] = overlap_chord
                 seg[w, 9] = 0.0  # the piece's half-perimeter (the potential law; 0: no chord)
                 if pot and qe > 0.0:
                     seg[w, 9] = s / math.sqrt(2.0 * qe)
-                    rs = _crossing_rates(buf, found, px, py, False)
-                    for c in range(6):
-                        seg[w, 10 + c] = rs[c]
+                    if nvi > 0:
+                        dsx, dsy, dst, dpx, dpy, dpt = _crossing_rates(buf, found, px, py, False)
+                    seg[w, 10], seg[w, 11], seg[w, 12] = dsx, dsy, dst
+                    seg[w, 13], seg[w, 14], seg[w, 15] = dpx, dpy, dpt
     for w in range(nw):
         nxt = int(walls[w, 12]) if walls[w, 0] == ct.SEGMENT else -1
         if seg[w, 0] > 0.0 and nxt >= 0 and seg[nxt, 0] > 0.0 and _merges(walls, w, nxt):
@@ -1335,10 +1395,14 @@ def _segment_contacts(i, pos, vel, omega, radius, inner, mass, nv, walls, wprm, 
                 seg[w, 6] = 1.0
                 for c in range(4):
                     seg[w, 16 + c] = 0.0
-                if meets and nvi > 0:
+                if meets:
                     depth = min(_segment_depth(walls, w, far), _segment_depth(walls, nxt, far))
-                    sl = _side_length_rates(buf, nvi, px, py, walls[w, 3], walls[w, 4], walls[w, 9], walls[w, 10],
-                                            depth)
+                    if nvi > 0:
+                        sl = _side_length_rates(buf, nvi, px, py, walls[w, 3], walls[w, 4], walls[w, 9], walls[w, 10],
+                                                depth)
+                    else:
+                        sl = _disk_side_length_rates(px, py, reach, walls[w, 3], walls[w, 4], walls[w, 9],
+                                                     walls[w, 10], depth)
                     for c in range(4):
                         seg[w, 16 + c] = sl[c]
             elif meets:

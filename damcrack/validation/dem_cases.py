@@ -530,6 +530,16 @@ def polyline_walls():
     rows.append(Row(name, "the same: largest difference of force and torque from the plane's", out["force_difference"],
                     0.0, "-", "below 1e-10", bool(out["force_difference"] < 1e-10), "the plane's force and torque",
                     "relative to the largest force (torque: times 1 mm)"))
+    out = ex.polyline_plane_equivalence(count=200, model="mean-depth-potential", disks=True)
+    rows.append(Row(name, f"{out['polygons']} disks of a polygon set (r 0.2 to 0.8 mm) pressed 3 to 99 um into the same "
+                          "floor, mean-depth-potential: largest relative difference of energy and force from the "
+                          "plane's", max(out["energy_difference"], out["force_difference"]), 0.0, "-", "below 1e-10",
+                    bool(max(out["energy_difference"], out["force_difference"]) < 1e-10
+                         and out["most_contacts"] == 1),
+                    "one contact over the joints: the pieces' areas and the union's half-perimeter are the plane's "
+                    "circular segment's",
+                    f"energy {out['energy_difference']:.1e}, force {out['force_difference']:.1e}; at most "
+                    f"{out['most_contacts']} contact on the polyline"))
     drift = {}
     for model in ("mean-depth-potential", "linear"):
         drift[model] = ex.polyline_hill_slide(model=model)
