@@ -36,18 +36,22 @@ def _laplacian_1d(kind, n, h):
     return A / h**2
 
 
-@pytest.mark.parametrize("kinds", [("fft", "dct2", "fft"), ("dst2", "dct4", "fft"), ("dst4", "dst1", "dct2")])
-def test_transform_solver_inverts_the_discrete_operator(kinds):
-    n = (6, 5, 4)
-    h = 0.3
+def _helmholtz_problem(kinds, n, h, alpha, beta, rng):
+    """A random x and rhs = (alpha + beta L) x with L the dense 3D operator of the transforms."""
     ops = [_laplacian_1d(k, m, h) for k, m in zip(kinds, n)]
     eye = [np.eye(m) for m in n]
     L = (np.kron(np.kron(ops[0], eye[1]), eye[2]) + np.kron(np.kron(eye[0], ops[1]), eye[2])
          + np.kron(np.kron(eye[0], eye[1]), ops[2]))
-    alpha, beta = 1.0, -0.7
-    rng = np.random.default_rng(0)
     x = rng.standard_normal(n)
-    rhs = (alpha * x.ravel() + beta * L @ x.ravel()).reshape(n)
+    return x, (alpha * x.ravel() + beta * L @ x.ravel()).reshape(n)
+
+
+@pytest.mark.parametrize("kinds", [("fft", "dct2", "fft"), ("dst2", "dct4", "fft"), ("dst4", "dst1", "dct2")])
+def test_transform_solver_inverts_the_discrete_operator(kinds):
+    n = (6, 5, 4)
+    h = 0.3
+    alpha, beta = 1.0, -0.7
+    x, rhs = _helmholtz_problem(kinds, n, h, alpha, beta, np.random.default_rng(0))
     got = TransformSolver(n, kinds, h).solve(rhs, alpha, beta)
     assert np.allclose(got, x, atol=1e-10)
 
@@ -57,14 +61,9 @@ def test_transform_solver_inverts_the_discrete_operator(kinds):
 def test_mirror_transform_inverts_the_operator_and_keeps_mirror_symmetry_to_the_bit(kinds, nx):
     n = (nx, 5, 4)
     h = 0.3
-    ops = [_laplacian_1d(k, m, h) for k, m in zip(kinds, n)]
-    eye = [np.eye(m) for m in n]
-    L = (np.kron(np.kron(ops[0], eye[1]), eye[2]) + np.kron(np.kron(eye[0], ops[1]), eye[2])
-         + np.kron(np.kron(eye[0], eye[1]), ops[2]))
     alpha, beta = 1.0, -0.7
     rng = np.random.default_rng(1)
-    x = rng.standard_normal(n)
-    rhs = (alpha * x.ravel() + beta * L @ x.ravel()).reshape(n)
+    x, rhs = _helmholtz_problem(kinds, n, h, alpha, beta, rng)
     solver = TransformSolver(n, kinds, h, mirror_axis0=True)
     assert np.allclose(solver.solve(rhs, alpha, beta), x, atol=1e-10)
     for sign in (1.0, -1.0):  # symmetric and antisymmetric data in x stay so, to the last bit
