@@ -270,8 +270,8 @@ def dkt_case(params: dict | None = None) -> GrainCase:
     rho_f = 1000.0
     nu = 1e-6
     # the leading (lower) disk and the trailing one, offset sideways by 0.001 cm in the paper;
-    # x on the grid's mid-plane as the mirror-exact integrals take it ((nx/2) h: 0.01 m to the
-    # last bit at 12 cells per diameter, one bit off at 11)
+    # x on the grid's mid-plane as the mirror-exact integrals take it: (nx/2) h, 0.01 m to
+    # rounding (to the last bit at 11 and 12 cells per diameter)
     mid = 0.5 * nx * h
     pos = [[mid, 0.068, 0.0], [mid - offset, 0.072, 0.0]]
     particles = Particles(pos, d / 2, 1010.0, False)

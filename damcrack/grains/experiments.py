@@ -1152,7 +1152,8 @@ def valley_face_rest(turn_deg: float = 0.01, depth: float = 3e-5) -> dict:
     block = np.array([[-1.0, -0.2], [1.0, -0.2], [1.0, 0.2], [-1.0, 0.2]]) * mm
     rise = 3 * mm * math.tan(math.radians(turn_deg / 2))
     out = {}
-    for name, pts in (("floor", [(-3 * mm, 0.0), (3 * mm, 0.0)]), ("valley", [(-3 * mm, rise), (0.0, 0.0), (3 * mm, rise)])):
+    for name, pts in (("floor", [(-3 * mm, 0.0), (3 * mm, 0.0)]),
+                      ("valley", [(-3 * mm, rise), (0.0, 0.0), (3 * mm, rise)])):
         part = _polygon_particles(np.array([[0.0, 0.2 * mm, 0.0]]), [block], GLASS["density"])
         weight = float(part.mass[0]) * 9.81
         mat = ct.ContactMaterial(model="mean-depth-potential", normal_stiffness=weight / depth, restitution=1.0,

@@ -969,9 +969,9 @@ def _side_length_rates(P, n, px, py, jx, jy, dx, dy, depth):
 @njit(cache=True)
 def _disk_side_length_rates(px, py, radius, jx, jy, dx, dy, depth):
     """:func:`_side_length_rates` for a disk of ``radius`` at (px, py): its chord on the side's
-    line runs over t = m -+ w, m = (c - J) . s and w = sqrt(r^2 - h^2), h = (c - J) . n_s with
-    n_s = (-s_y, s_x); moving the centre moves the ends at s -+ (h / w) n_s (the turn about the
-    centre moves nothing). (l, lx, ly, 0)."""
+    line runs over t = m - w to m + w, m = (c - J) . s and w = sqrt(r^2 - h^2), h = (c - J) . n_s
+    with n_s = (-s_y, s_x); moving the centre moves these ends at s + (h / w) n_s and
+    s - (h / w) n_s (the turn about the centre moves nothing). (l, lx, ly, 0)."""
     size = math.sqrt(dx * dx + dy * dy)
     sx, sy = dx / size, dy / size
     length = depth * size
