@@ -217,6 +217,16 @@ class MirrorTransform:
         cols = list(range(self.half)) + ([self.half] if n % 2 else [])
         self.even = np.ascontiguousarray(mat[0::2][:, cols])  # even modes: symmetric part (and the middle)
         self.odd = np.ascontiguousarray(mat[1::2][:, : self.half])  # odd modes: antisymmetric part
+        self.even_t = np.ascontiguousarray(self.even.T)
+        self.odd_t = np.ascontiguousarray(self.odd.T)
+
+    @staticmethod
+    def _product(a, x):
+        from .kernels import dense_product
+
+        out = np.empty((a.shape[0], x.shape[1]))
+        dense_product(a, np.ascontiguousarray(x), out)
+        return out
 
     def _parts(self, x):
         h, n = self.half, self.n
@@ -231,16 +241,16 @@ class MirrorTransform:
         flat = x.reshape(shape[0], -1)
         sym, anti = self._parts(flat)
         out = np.empty_like(flat)
-        out[0::2] = self.even @ sym
-        out[1::2] = self.odd @ anti
+        out[0::2] = self._product(self.even, sym)
+        out[1::2] = self._product(self.odd, anti)
         return out.reshape(shape)
 
     def inverse(self, y: np.ndarray) -> np.ndarray:
         shape = y.shape
         flat = y.reshape(shape[0], -1)
         h, n = self.half, self.n
-        e = self.even.T @ flat[0::2]
-        o = self.odd.T @ flat[1::2]
+        e = self._product(self.even_t, flat[0::2])
+        o = self._product(self.odd_t, flat[1::2])
         out = np.empty_like(flat)
         out[:h] = e[:h] + o
         out[n - h:] = (e[:h] - o)[::-1]

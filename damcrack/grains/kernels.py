@@ -866,6 +866,24 @@ def particle_impulse(ux, uy, uz, starts, counts, local, frac, box_lo, list_posit
         angular[p, 2] = L2
 
 
+@njit(parallel=True, cache=True)
+def dense_product(a, x, out):
+    """out = a @ x for C-contiguous 2D arrays, rows of ``out`` in parallel, each entry summed over
+    a's columns in order (so negated input gives exactly negated output). For the small products
+    of :class:`grid.MirrorTransform`, whose products through numpy's matmul made a mirror-exact
+    dkt step 66.6 ms with BLAS's threads and 33.6 ms with OPENBLAS_NUM_THREADS=1, on a loaded
+    machine (2026-12-17): its threads, woken next to Numba's, cost more than they gave."""
+    rows, inner = a.shape
+    cols = x.shape[1]
+    for k in prange(rows):
+        for j in range(cols):
+            out[k, j] = 0.0
+        for i in range(inner):
+            c = a[k, i]
+            for j in range(cols):
+                out[k, j] += c * x[i, j]
+
+
 @njit(cache=True)
 def exact_sum(values, n):
     """The correctly rounded sum of ``values[:n]``: Shewchuk's (1997) non-overlapping partials
