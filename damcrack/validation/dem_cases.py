@@ -176,10 +176,10 @@ def beverloo():
 
 @case("dem.beverloo_3d", quick=False)
 def beverloo_3d():
-    """Cylindrical silo of spheres, round orifice at D0/d = 6, 8, 10, 12, 15 (silo 2.5 D0 across,
-    at least D0 + 12 d; 5,704 to about 55,000 spheres): Beverloo's exponent 5/2 and C in 0.45-0.75.
-    The issue's D0/d = 20 (about 133,000 spheres, an hour on one core) is left out of the case."""
-    runs = [ex.silo_discharge_3d(r, target_exits=300) for r in (6.0, 8.0, 10.0, 12.0, 15.0)]
+    """Cylindrical silo of spheres, round orifice at D0/d = 6, 8, 10, 12, 15 and 20 (silo 2.5 D0
+    across, at least D0 + 12 d; 5,704 to about 133,000 spheres): Beverloo's exponent 5/2 and C in
+    0.45-0.75. D0/d = 20 alone takes about an hour on one core."""
+    runs = [ex.silo_discharge_3d(r, target_exits=300) for r in (6.0, 8.0, 10.0, 12.0, 15.0, 20.0)]
     fit = ex.beverloo_fit(runs, exponent=2.5)
     size = ", ".join(f"D0/d={r['orifice_ratio']:g}: {r['particles']} spheres, {r['exits']} out in "
                      f"{r['measured_time']:.3f} s, {r['clogs']} clogs" for r in runs)
