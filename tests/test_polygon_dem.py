@@ -652,6 +652,13 @@ def test_mean_depth_potential_inputs():
     disks = ex.squares_and_disks([], [[0.0, 0.0, 0.0]])
     with pytest.raises(InputError, match="contacts.model"):
         DEM(disks, MDP)
+    # one joined polyline carries one material: the joint's contact takes one set of parameters
+    rough = ct.ContactMaterial(model="mean-depth-potential", normal_stiffness=MDP.normal_stiffness, friction=0.9)
+    vee[1].material = rough
+    with pytest.raises(InputError, match="walls.material"):
+        DEM(ex.squares_and_disks([[0.0, 0.0, 0.0]], []), MDP, walls=vee)
+    DEM(ex.squares_and_disks([[0.0, 0.0, 0.0]], []), MDP, walls=ct.polyline_walls(
+        [(-1e-3, 0.0), (0.0, -1e-3), (1e-3, 0.0)], material=rough))  # the same material throughout: taken
 
 
 def test_ellipse_contacts_are_its_inscribed_polygon_under_the_conservative_law():

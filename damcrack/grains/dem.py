@@ -293,6 +293,14 @@ class DEM:
         self.prm = ct.pack_params(material, None, self.ndim, depth)
         self.wprm = np.array([ct.pack_params(material, w.material or material, self.ndim, depth)
                               for w in self.walls]).reshape(-1, ct.N_PARAMS)
+        for w in np.flatnonzero(self.wall_array[:, 0] == ct.SEGMENT):
+            nxt = int(self.wall_array[w, 12])
+            # a grain across a joint is one contact, whose law and parameters are its first
+            # segment's: a material change at a joint would act from wherever that contact began
+            if nxt >= 0 and not np.array_equal(self.wprm[w], self.wprm[nxt]):
+                raise InputError("walls.material", f"segments {int(w)} and {nxt} are joined in one polyline but "
+                                 "have different contact parameters", "one material along a polyline "
+                                 "(polyline_walls(..., material=...)), or separate polylines")
         self.periodic = np.array(self.box.periodic, dtype=np.bool_)
         if self.ndim == 2:
             self.periodic[2] = False  # a 2D run is one slab thick: no contacts across z
