@@ -1089,28 +1089,26 @@ def polyline_plane_equivalence(count: int = 300, model: str = "mean-depth-potent
         if disks:
             radius = rng.uniform(0.2, 0.8) * size
             x0, depth = rng.uniform(-0.5, 0.5) * size, rng.uniform(0.1, 3.3) * press
-            for walls in (floor, plane):
-                part = squares_and_disks([[8.0 * size, 5.0 * size, 0.0]], [[x0, radius - depth, 0.0]], side=size,
-                                         radius=radius)
-                dem = DEM(part, mat, walls=walls, overlap_tolerance=1.0)
-                dem._rebuild()
-                dem._refresh_forces()
-                # the disk comes after the square
-                out.append((float(dem.energy[0]), dem.force[1, :2].copy(), float(dem.torque[1, 2]),
-                            int(dem.stats_arr[1])))
         else:
             verts = _circle_hull(rng, int(rng.integers(3, 8)), size)
             x0, angle = rng.uniform(-0.5, 0.5) * size, rng.uniform(0, 2 * math.pi)
-            for walls in (floor, plane):
+        for walls in (floor, plane):
+            if disks:
+                part = squares_and_disks([[8.0 * size, 5.0 * size, 0.0]], [[x0, radius - depth, 0.0]], side=size,
+                                         radius=radius)
+                dem = DEM(part, mat, walls=walls, overlap_tolerance=1.0)
+                grain = 1  # the disk comes after the square
+            else:
                 part = _polygon_particles(np.array([[x0, 2.0 * size, 0.0]]), [verts], GLASS["density"],
                                           angle=np.array([angle]))
                 dem = DEM(part, mat, walls=walls)
                 dem._refresh_forces()
                 part.position[0, 1] -= dem.world_vertices[0, :dem.n_vertices[0], 1].min() + press
-                dem._rebuild()
-                dem._refresh_forces()
-                out.append((float(dem.energy[0]), dem.force[0, :2].copy(), float(dem.torque[0, 2]),
-                            int(dem.stats_arr[1])))
+                grain = 0
+            dem._rebuild()
+            dem._refresh_forces()
+            out.append((float(dem.energy[0]), dem.force[grain, :2].copy(), float(dem.torque[grain, 2]),
+                        int(dem.stats_arr[1])))
         (e1, f1, t1, c1), (e2, f2, t2, _) = out
         scale = float(np.abs(f2).max())
         worst_e = max(worst_e, abs(e1 - e2) / e2)
@@ -1169,7 +1167,7 @@ def valley_face_rest(turn_deg: float = 0.01, depth: float = 3e-5) -> dict:
         y = brentq(excess, 0.2 * mm - 4 * depth, 0.2 * mm + rise, xtol=1e-15, rtol=1e-14)
         excess(y)
         # the mean depth S / H from the stored energy k (S/H)^2 / 2
-        out[name] = (math.sqrt(2.0 * float(dem.energy[0]) / mat.normal_stiffness), int(dem.stats_arr[1]), y)
+        out[name] = (math.sqrt(2.0 * float(dem.energy[0]) / mat.normal_stiffness), int(dem.stats_arr[1]))
     return {"depth_ratio": out["valley"][0] / out["floor"][0], "valley_contacts": out["valley"][1],
             "floor_depth": out["floor"][0], "valley_depth": out["valley"][0]}
 
