@@ -195,6 +195,26 @@ def beverloo_3d():
     return rows
 
 
+@case("dem.beverloo_3d_fill", quick=False)
+def beverloo_3d_fill():
+    """The 3D silo of ``dem.beverloo_3d`` at D0/d = 8 (20 d across) filled 1.2 and 2.4 silo
+    diameters high, 900 spheres counted in each: the rate does not depend on the fill height.
+    In a cylinder the Janssen length is about one diameter (D / (4 mu_w K) with mu_w = 0.5,
+    K ~ 0.5), so the pressure over the orifice has saturated at both fills. About 13 min on two
+    threads."""
+    base = ex.silo_discharge_3d(8.0, target_exits=900)
+    tall = ex.silo_discharge_3d(8.0, fill_ratio=2.0 * base["fill_ratio"], target_exits=900)
+    ratio = tall["rate"] / base["rate"]
+    spread = ratio * math.hypot(base["rate_error"] / base["rate"], tall["rate_error"] / tall["rate"])
+    return [relative_row("dem.beverloo_3d_fill", f"rate at fill {tall['fill_ratio']:.0f} d / rate at "
+                         f"{base['fill_ratio']:.0f} d (D0/d = 8, silo 20 d across)", ratio, 1.0, "-", 0.05,
+                         "Hagen (1852); Beverloo, Leniger & van de Velde (1961): the rate does not depend on the "
+                         "fill height above about one silo diameter",
+                         f"rates {base['rate']:.4g} +- {base['rate_error']:.2g} and {tall['rate']:.4g} +- "
+                         f"{tall['rate_error']:.2g} kg/s ({base['particles']} and {tall['particles']} spheres, "
+                         f"{base['exits']} and {tall['exits']} out); ratio +- {spread:.3f}")]
+
+
 @case("dem.angle_of_repose", quick=False)
 def angle_of_repose():
     """Spheres (d +- 10 %, friction 0.5, no rolling resistance) poured onto a fixed base 40 d
