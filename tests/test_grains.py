@@ -75,6 +75,28 @@ def test_mirror_transform_inverts_the_operator_and_keeps_mirror_symmetry_to_the_
         TransformSolver(n, ("fft", "dct2", "fft"), h, mirror_axis0=True)
 
 
+@pytest.mark.parametrize("kind", ["dct2", "dst2", "dst1"])
+def test_mirror_transform_halves_are_fast_transforms_where_standard(kind):
+    """A DCT-II or DST-II of even length and a DST-I of odd length split into two standard
+    half-length transforms (O(N log N)); the other parities keep the dense halves. Both match
+    scipy's orthonormal transform and commute with the mirror to the bit."""
+    import scipy.fft as sfft
+
+    from damcrack.grains.grid import MirrorTransform
+
+    rng = np.random.default_rng(3)
+    fn, typ = (sfft.dst, 1) if kind == "dst1" else ((sfft.dct, 2) if kind == "dct2" else (sfft.dst, 2))
+    for n in (119, 120, 480, 481):
+        t = MirrorTransform(kind, n)
+        assert t.fast == ((n % 2 == 1) if kind == "dst1" else (n % 2 == 0)), (kind, n)
+        x = rng.standard_normal((n, 6))
+        y = t.forward(x)
+        assert np.abs(y - fn(x, type=typ, axis=0, norm="ortho")).max() < 1e-13
+        assert np.abs(t.inverse(y) - x).max() < 1e-13
+        assert np.array_equal(t.forward(x[::-1]), (-1.0) ** np.arange(n)[:, None] * y)
+        assert np.array_equal(t.inverse(y * (-1.0) ** np.arange(n)[:, None]), t.inverse(y)[::-1])
+
+
 def test_exact_sum_is_correctly_rounded_and_independent_of_the_order():
     import math
 

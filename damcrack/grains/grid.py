@@ -192,6 +192,40 @@ def _eigen_1d(kind: str, n: int, h: float) -> np.ndarray:
 _REAL = {"dct2": ("dct", 2), "dst2": ("dst", 2), "dct4": ("dct", 4), "dst4": ("dst", 4), "dst1": ("dst", 1)}
 
 
+def _fast_form(mat: np.ndarray):
+    """``mat`` (square, L x L) as diag(out_scale) T diag(in_scale) with T one of scipy's
+    unnormalised DCT or DST of types 1-4 and length L: (function, type, out_scale, in_scale),
+    or None where no such form holds to 1e-12 of mat's largest entry. The scalings come from the
+    ratio mat / T, which must be an outer product."""
+    size = mat.shape[0]
+    if mat.shape[1] != size or size < 2:
+        return None
+    big = float(np.abs(mat).max())
+    eye = np.eye(size)
+    for fn in (sfft.dct, sfft.dst):
+        for typ in (1, 2, 3, 4):
+            t = fn(eye, type=typ, axis=0)  # t[k, i]
+            nonzero = np.abs(t) > 1e-9 * np.abs(t).max()
+            if np.any(np.abs(mat[~nonzero]) > 1e-12 * big):
+                continue
+            ratio = np.where(nonzero, mat / np.where(nonzero, t, 1.0), np.nan)
+            # each scale from the ratio at T's largest entries (a small entry's ratio carries the
+            # round-off of mat over a small number)
+            weight = np.abs(t)
+            pick = np.argmax(weight * weight[:, :1], axis=0)  # per column: the row best at it and at column 0
+            if not np.all(nonzero[pick, np.arange(size)] & nonzero[pick, 0]):
+                continue
+            best = np.argmax(weight, axis=1)  # per row: its largest entry
+            with np.errstate(divide="ignore", invalid="ignore"):
+                in_scale = ratio[pick, np.arange(size)] / ratio[pick, 0]
+                out_scale = ratio[np.arange(size), best] / in_scale[best]
+            if not (np.all(np.isfinite(in_scale)) and np.all(np.isfinite(out_scale))):
+                continue
+            if np.abs(out_scale[:, None] * t * in_scale[None, :] - mat).max() <= 1e-12 * big:
+                return fn, typ, np.ascontiguousarray(out_scale), np.ascontiguousarray(in_scale)
+    return None
+
+
 class MirrorTransform:
     """The orthonormal DCT-II, DST-II or DST-I along axis 0, computed so that it commutes with
     the mirror i -> N - 1 - i to the bit.
@@ -205,28 +239,50 @@ class MirrorTransform:
     x_i = E_i + O_i and x_{N-1-i} = E_i - O_i back. A mirror-symmetric field thus stays
     symmetric to the last bit, and an antisymmetric one antisymmetric, which the fast
     transforms (scipy.fft) do not guarantee: their DST-I of odd length breaks the symmetry in
-    the last bit (measured: 119 unknowns, 2e-22 on values of 1e-6). Cost O(N^2) per line
-    instead of O(N log N); used only with ``Numerics.mirror_exact``.
+    the last bit (measured: 119 unknowns, 2e-22 on values of 1e-6).
+
+    The half-size products are themselves fast transforms where the halves are standard ones
+    (O(N log N)): for a DCT-II of even N the even modes are a DCT-II of s and the odd modes a
+    DCT-IV of a (N/2 each); a DST-II of even N: a DST-IV of s and a DST-II of a; a DST-I of odd
+    N = 2m + 1: a DST-III of (s, x_m) (m + 1) and a DST-I of a (m); and the inverse halves are
+    the transposes, found the same way. Each is scipy's unnormalised transform between two
+    diagonal scalings, found from the half matrices at construction and checked against them
+    (1e-12). The transforms are sums and products only, so negated data give exactly negated
+    modes, and the odd part keeps its exact sign. Other sizes (a DCT-II or DST-II of odd N, a
+    DST-I of even N) use the dense half matrices, O(N^2) per line. Used only with
+    ``Numerics.mirror_exact``.
     """
 
-    def __init__(self, kind: str, n: int):
+    def __init__(self, kind: str, n: int, workers: int = -1):
         fam, typ = _REAL[kind]
         mat = (sfft.dct if fam == "dct" else sfft.dst)(np.eye(n), type=typ, axis=0, norm="ortho")  # mat[k, i]
         self.n = n
         self.half = n // 2
+        self.workers = workers
         cols = list(range(self.half)) + ([self.half] if n % 2 else [])
         self.even = np.ascontiguousarray(mat[0::2][:, cols])  # even modes: symmetric part (and the middle)
         self.odd = np.ascontiguousarray(mat[1::2][:, : self.half])  # odd modes: antisymmetric part
         self.even_t = np.ascontiguousarray(self.even.T)
         self.odd_t = np.ascontiguousarray(self.odd.T)
+        # (matrix, its fast form or None) for the four half products
+        self._ops = {name: (m, _fast_form(m)) for name, m in
+                     (("even", self.even), ("odd", self.odd), ("even_t", self.even_t), ("odd_t", self.odd_t))}
 
-    @staticmethod
-    def _product(a, x):
-        from .kernels import dense_product
+    @property
+    def fast(self) -> bool:
+        """Whether all four half products are fast transforms."""
+        return all(form is not None for _, form in self._ops.values())
 
-        out = np.empty((a.shape[0], x.shape[1]))
-        dense_product(a, np.ascontiguousarray(x), out)
-        return out
+    def _apply(self, name, x):
+        mat, form = self._ops[name]
+        if form is None:
+            from .kernels import dense_product
+
+            out = np.empty((mat.shape[0], x.shape[1]))
+            dense_product(mat, np.ascontiguousarray(x), out)
+            return out
+        fn, typ, out_scale, in_scale = form
+        return out_scale[:, None] * fn(in_scale[:, None] * x, type=typ, axis=0, workers=self.workers)
 
     def _parts(self, x):
         h, n = self.half, self.n
@@ -241,16 +297,16 @@ class MirrorTransform:
         flat = x.reshape(shape[0], -1)
         sym, anti = self._parts(flat)
         out = np.empty_like(flat)
-        out[0::2] = self._product(self.even, sym)
-        out[1::2] = self._product(self.odd, anti)
+        out[0::2] = self._apply("even", sym)
+        out[1::2] = self._apply("odd", anti)
         return out.reshape(shape)
 
     def inverse(self, y: np.ndarray) -> np.ndarray:
         shape = y.shape
         flat = y.reshape(shape[0], -1)
         h, n = self.half, self.n
-        e = self._product(self.even_t, flat[0::2])
-        o = self._product(self.odd_t, flat[1::2])
+        e = self._apply("even_t", flat[0::2])
+        o = self._apply("odd_t", flat[1::2])
         out = np.empty_like(flat)
         out[:h] = e[:h] + o
         out[n - h:] = (e[:h] - o)[::-1]
@@ -278,7 +334,7 @@ class TransformSolver:
             if kinds[0] not in ("dct2", "dst2", "dst1"):
                 raise InputError("numerics.mirror_exact", f"the x transform is {kinds[0]}",
                                  "x sides of the same kind, walls or inflow (not periodic, not outflow)")
-            self.mirror = MirrorTransform(kinds[0], self.n[0])
+            self.mirror = MirrorTransform(kinds[0], self.n[0], workers)
         self.fft_axes = tuple(a for a in range(3) if kinds[a] == "fft" and self.n[a] > 1)
         self.real_axes = tuple(a for a in range(3) if kinds[a] != "fft")
         eig_axes = []
