@@ -16,9 +16,9 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(BIN)/damcrack assess --out results/default
 
-## fast test suite (CI runs this)
+## fast test suite (CI runs this), on two worker processes (pytest-xdist; CI has two cores)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup -m "not slow"
 
 validate: $(STAMP)
 	$(BIN)/damcrack validate --json results/validation.json --markdown results/validation.md

@@ -10,6 +10,8 @@ import pytest
 from damcrack.cli import main
 
 EX = Path(__file__).parent.parent / "examples"
+# one worker runs the module (pytest-xdist's loadgroup), so the examples find the default's cache
+pytestmark = pytest.mark.xdist_group("assess")
 
 
 @pytest.fixture(scope="module")
