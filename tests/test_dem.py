@@ -240,6 +240,23 @@ def test_gravity_deposition_small_pack_settles():
     assert 0.3 < pk.bulk_porosity(pack, 2, 1e-3, 1e-3) < 0.6
 
 
+def test_gravity_deposition_keeps_each_radius_with_its_grain():
+    """A polydisperse pour (d 1 mm +- 20 %, as from a gradation): the loose start's grains are
+    sorted spatially, and each keeps its own radius through the settling (the pour once paired
+    the sorted centres with the unsorted radii and refused its own start as overlapping)."""
+    radius = 0.5e-3 * (1.0 + 0.4 * (np.random.default_rng(4).random(70) - 0.5))
+    pack, info = pk.gravity_deposition(radius, (4e-3, 4e-3), friction=0.3, rng=2)
+    assert info["settled"] and info["final_overlap"] < 0.03
+    assert np.array_equal(np.sort(pack.radius), np.sort(radius))
+    # the settled pack's worst overlap from its own centres and radii (periodic in x and y)
+    gap = pack.position[:, None, :] - pack.position[None, :, :]
+    gap[..., :2] -= 4e-3 * np.round(gap[..., :2] / 4e-3)
+    dist = np.linalg.norm(gap, axis=-1) + np.eye(radius.size)
+    overlap = (pack.radius[:, None] + pack.radius[None, :] - dist) / np.minimum.outer(pack.radius, pack.radius)
+    assert overlap.max() < 0.03
+    assert (pack.position[:, 2] - pack.radius > -0.03 * radius.min()).all()
+
+
 def _disk_in_box(contacts, n=32, density=2000.0, height=0.6):
     from damcrack.grains.grid import PERIODIC, WALL, Grid
     from damcrack.grains.solver import FluidProperties, FlowSolver, Numerics

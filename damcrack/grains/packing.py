@@ -389,6 +389,7 @@ def gravity_deposition(radius, lateral, ndim: int = 3, density: float = 2500.0, 
     per = tuple(a != up and a < ndim for a in range(3))
     loose = random_packing(radius, lengths, periodic=per, ndim=ndim, rng=rng, overlap_tolerance=1e-4)
     loose.position[:, up] += floor_lift
+    radius = loose.radius  # sorted spatially with the positions (a polydisperse pour needs the pairs kept)
     mass = density * (unit * radius**ndim)
     d_mean = 2 * r_mean
     drag = gravity / terminal_velocity
