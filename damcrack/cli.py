@@ -41,8 +41,27 @@ def _cmd_seepage(args) -> int:
 
 def _cmd_validate(args) -> int:
     from . import io
-    from .validation import run_cases, to_markdown
+    from .validation import CASES, run_cases, to_markdown
 
+    if args.list:
+        # the registry as a verification manual's contents: id, subset, registered misses, what it checks
+        from .errors import InputError
+
+        names = [n for n, c in CASES.items() if (not args.quick or c.quick)
+                 and (args.only is None or n.startswith(args.only))]
+        if not names:
+            raise InputError("--only", f"no {'quick ' if args.quick else ''}validation case id starts with "
+                                       f"{args.only!r}", "a prefix of a case id (damcrack validate --list)")
+        table = []
+        for n in names:
+            c = CASES[n]
+            doc = " ".join((c.fn.__doc__ or "").split())
+            first = doc.split(". ")[0].rstrip(".")
+            table.append([n, "quick" if c.quick else "slow", "known miss" if c.known_miss else "",
+                          first[:100] + ("..." if len(first) > 100 else "")])
+        _print_table(table, ["case", "subset", "status", "checks"])
+        print(f"{len(names)} cases ({sum(CASES[n].quick for n in names)} quick)")
+        return 0
     rows = run_cases(quick=args.quick, only=args.only, progress=not args.quiet)
     checks = [r for r in rows if r["kind"] == "check"]
     table = {"rows": rows, "passed": sum(r["passed"] for r in checks), "total": len(checks),
@@ -752,6 +771,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--json")
     v.add_argument("--markdown")
     v.add_argument("--quiet", action="store_true")
+    v.add_argument("--list", action="store_true", help="list the cases (id, quick or slow, registered misses) "
+                   "without running them")
     v.set_defaults(func=_cmd_validate)
     return p
 

@@ -42,3 +42,16 @@ def test_markdown_escapes_pipes_in_cells():
     line = [ln for ln in to_markdown([row]).splitlines() if ln.startswith("| x.y")][0]
     assert line.replace("\\|", "").count("|") == 10  # nine cells, whatever the text holds
     assert "largest \\|E - E0\\| / E0" in line and "2\\|ln e\\|" in line
+
+
+def test_every_case_says_what_it_checks_and_validate_lists_them(capsys):
+    """`damcrack validate --list` is the verification manual's contents: every case has a
+    docstring, and the list names each case with its subset without running any."""
+    from damcrack.cli import main
+
+    assert [n for n, c in CASES.items() if not (c.fn.__doc__ or "").strip()] == []
+    assert main(["validate", "--list", "--only", "dem.beverloo"]) == 0
+    out = capsys.readouterr().out
+    assert "dem.beverloo_3d_fill" in out and "known miss" in out and "3 cases (0 quick)" in out
+    assert main(["validate", "--list", "--quick"]) == 0
+    assert f"{sum(c.quick for c in CASES.values())} cases" in capsys.readouterr().out

@@ -87,12 +87,16 @@ def _crack_width_rows(name, table, data, width_m):
 
 @case("erosion.seed_table4_shear_velocity")
 def seed_table4():
+    """The report's Table 4 (spherical grains): shear velocities u* = sqrt(tau / rho) (Eq. 27) from
+    its shear stresses."""
     return _table_rows("erosion.seed_table4_shear_velocity", "4", TABLE4) + \
         _crack_width_rows("erosion.seed_table4_shear_velocity", "4", TABLE4, 0.012)
 
 
 @case("erosion.seed_table5_shear_velocity")
 def seed_table5():
+    """The report's Table 5 (irregular grains): shear velocities u* = sqrt(tau / rho) (Eq. 27) from
+    its shear stresses."""
     return _table_rows("erosion.seed_table5_shear_velocity", "5", TABLE5) + \
         _crack_width_rows("erosion.seed_table5_shear_velocity", "5", TABLE5, 0.016)
 
@@ -133,6 +137,8 @@ def _brownlie_openearth(d, rho_s, rho_f, nu, g):
 
 @case("erosion.shields_curves")
 def shields_curves():
+    """Critical-Shields curves against their papers' values and public implementations (Soulsby &
+    Whitehouse, Brownlie, Cao, Miedema)."""
     name = "erosion.shields_curves"
     ds = np.array([0.5, 1.0, 2.0, 5.0, 10.0, 30.0, 100.0, 300.0, 1000.0])
     rows = []
@@ -236,6 +242,8 @@ def bonelli_roundtrip():
 
 @case("erosion.pipe_shear")
 def pipe_shear():
+    """Wall shear in a pipe or crack: the force balance tau = rho g i A/P against the solved laminar
+    and turbulent flow."""
     name = "erosion.pipe_shear"
     rows = []
     tau = float(th.wall_shear_from_gradient(1.0, 0.025))
@@ -275,6 +283,8 @@ def pipe_shear():
 
 @case("erosion.crack_growth_analytic")
 def crack_growth_analytic():
+    """Pipe growth under a constant head against Bonelli's closed form (Eq. 16 with t_er of
+    seed-errata 7)."""
     name = "erosion.crack_growth_analytic"
     soil = Soil(1700.0, 20.0, 1e-4)
     pipe = Conduit("pipe", 10.0, 0.025)
@@ -313,6 +323,7 @@ def _default_breach_hours() -> float:
 
 @case("erosion.jet_roundtrip")
 def jet_roundtrip():
+    """Jet erosion test: tau_c and k_d fitted back from synthetic scour of the Hanson & Cook model."""
     name = "erosion.jet_roundtrip"
     setup = JETSetup(0.0064, 6.6, 0.10)  # the report's JET: 6.4 mm nozzle, 6.6 m/s
     je, kd = 0.20, 1e-5
@@ -342,6 +353,8 @@ def jet_roundtrip():
 
 @case("erosion.settling_velocity")
 def settling_velocity():
+    """Settling velocities: Schiller-Naumann (Eqs. 21-22) against Stokes (Eq. 59) and Ferguson &
+    Church."""
     name = "erosion.settling_velocity"
     rows = []
     d = 10e-6
@@ -372,6 +385,8 @@ def _zanke_nanofase(d, rel, nu, g, c=1.0):
 
 @case("erosion.hjulstrom")
 def hjulstrom():
+    """Hjulstrom-type erosion-velocity curves (Zhang 1961, Zanke 1982) against public transcriptions
+    and their closed-form troughs."""
     name = "erosion.hjulstrom"
     rows = []
     d = np.geomspace(1e-6, 0.1, 21)

@@ -43,6 +43,7 @@ def table1_curve(name: str) -> Gradation:
 
 @case("filters.seed_table2_ratios")
 def seed_table2():
+    """The report's Table 2: D15/d85 ratios from the materials of its Table 1."""
     name = "filters.seed_table2_ratios"
     rows = []
     for media, fines, printed in TABLE2:
@@ -66,6 +67,8 @@ def seed_table2():
 
 @case("filters.category_continuity")
 def category_continuity():
+    """No-erosion criterion: D15F max continuous at the base-soil category boundaries, its floors,
+    and a regrading that moves a soil's category."""
     name = "filters.category_continuity"
     src = "NRCS NEH 633 ch. 26 (2017) / FEMA (2011) no-erosion criterion"
     rows = []
@@ -112,6 +115,7 @@ def category_continuity():
 
 @case("filters.seed_table8")
 def seed_table8():
+    """The report's Table 8: clogged- and clean-layer permeabilities from its inputs (Eqs. 65-73)."""
     name = "filters.seed_table8"
     src = f"{REPORT}, Table 8 and Eqs. 65–73; μ = 1e-3 Pa s, ρ = 1000 kg/m³ (Table 7)"
     e = clogged_layer_permeability(0.005, 0.001, 0.5, 0.1, 0.012, 0.20)
@@ -174,6 +178,8 @@ def _anderson_riprap_rows(name, base):
 
 @case("filters.constriction_equal_spheres")
 def constriction_equal():
+    """Constriction sizes of equal spheres, dense and loose, against their closed forms (Indraratna
+    et al. 2007 method)."""
     name = "filters.constriction_equal_spheres"
     g = Gradation(np.array([0.995, 1.0, 1.005]) * MM, [0, 50, 100], "uniform 1 mm")
     dense = constriction_size_distribution(g, 1.0).d(50) / MM
@@ -205,6 +211,8 @@ def stability_talbot():
 
 @case("filters.labtest_identities")
 def labtest_identities():
+    """Laboratory filter-test reduction: trapping efficiency (Eq. 1) and particle velocities from
+    tracked positions (Eq. 3) against hand calculations."""
     name = "filters.labtest_identities"
     eta = trapping_efficiency([0.01, 0.01], [0.006, 0.0])
     tid, tm, u, v, sp = particle_velocities([1, 1, 1, 2, 2], [0, 0.1, 0.2, 0, 0.5], [0, 1e-3, 2e-3, 0, 0],

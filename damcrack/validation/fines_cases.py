@@ -36,6 +36,8 @@ def _column(nx, params_fn, duration, c_in=1.0, **kw):
 
 @case("fines.ogata_banks")
 def ogata_banks():
+    """Advection-dispersion with a flux inlet against van Genuchten & Alves' closed form: error and
+    observed order."""
     name = "fines.ogata_banks"
     src = "van Genuchten & Alves (1982), USDA Tech. Bull. 1661: flux (third-type) inlet; Pe = vL/D = 250"
     rows = []
@@ -67,6 +69,7 @@ def ogata_banks():
 
 @case("fines.iwasaki")
 def iwasaki():
+    """Deep-bed filtration without dispersion against Iwasaki's solution: concentration and deposit."""
     name = "fines.iwasaki"
     lam = 5.0
     t_end = 0.8 * L / V
@@ -101,6 +104,8 @@ def _bohart(nx, lam0=5.0, c0=0.01, cap=0.005, params=None):
 
 @case("fines.langmuir_blocking_exact")
 def langmuir_blocking():
+    """Linear (Langmuir) blocking against the Bohart-Adams/Thomas exact solution: breakthrough curve
+    and deposit profile."""
     name = "fines.langmuir_blocking_exact"
     lam0, c0, cap = 5.0, 0.01, 0.005
     src = "Bohart & Adams (1920); Thomas (1944): linear blocking, no dispersion, exact in (x, t − ηx/U)"
@@ -218,6 +223,7 @@ def default_seepage_run():
 
 @case("fines.mass_balance")
 def mass_balance():
+    """The default section's fines run: budget of source, suspended, retained and washed-out mass."""
     from ..fines.run import run_fines
     from ..scenario import load_fines_scenario
 

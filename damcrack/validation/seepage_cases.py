@@ -35,6 +35,9 @@ def dupuit_charny(length, h1, h2, k=1e-5, cells=6000):
 
 @case("seepage.dupuit_charny")
 def case_dupuit_charny() -> list[Row]:
+    """Rectangular dam on an impervious base with a free surface and a seepage face, three
+    geometries: discharge at the inflow and at mid-length against Charny's exact
+    q = K (h1^2 - h2^2) / (2L), and the exit height on the seepage face."""
     rows = []
     src = "Charny (1951): q = K (h1^2 - h2^2) / (2L) is exact for the free-surface problem"
     for ratio, h2 in ((0.5, 0.0), (1.0, 2.0), (2.0, 3.0)):
@@ -59,6 +62,8 @@ def case_dupuit_charny() -> list[Row]:
 
 @case("seepage.confined_analytic")
 def case_confined() -> list[Row]:
+    """Confined flow: a layered column against series conductances and a half annulus against
+    Thiem's radial discharge."""
     rows = []
     # layered column, series conductivities (exact for P1 with interfaces on element edges)
     ks = [1e-3, 1e-6, 1e-4]
@@ -96,6 +101,8 @@ def case_confined() -> list[Row]:
 
 @case("seepage.zoned_contrast", quick=False)
 def case_zoned_contrast() -> list[Row]:
+    """The zoned dam with a core-to-shell conductivity contrast of 1e-6: water balance and no
+    negative relative conductivity."""
     from ..scenario import load_seepage_scenario
     from ..seepage.run import run_seepage
 
@@ -165,6 +172,8 @@ def _trapezoid(h, crest_height, crest_width, up_slope, down_slope, drain_length,
 
 @case("seepage.kozeny_drain")
 def case_kozeny() -> list[Row]:
+    """Kozeny's exact solution (parabolic upstream face over a horizontal drain): discharge and
+    phreatic line."""
     name = "seepage.kozeny_drain"
     rows = []
     h, d, k = 10.0, 20.0, 1e-5
@@ -200,6 +209,8 @@ def case_kozeny() -> list[Row]:
 
 @case("seepage.casagrande_slope_exit")
 def case_casagrande() -> list[Row]:
+    """Seepage exit on a sloping downstream face: discharge and seepage-face length under mesh
+    refinement, against Casagrande's and Schaffernak's approximations."""
     name = "seepage.casagrande_slope_exit"
     h, k, crest_height, up, down, width = 10.0, 1e-5, 12.0, 2.5, 2.0, 4.0
     runs = [_trapezoid(h, crest_height, crest_width=width, up_slope=up, down_slope=down, drain_length=0.0,
@@ -293,6 +304,8 @@ def erfc_strip(element_size, dt=None, tolerance=None, duration=100.0):
 
 @case("seepage.transient_erfc")
 def case_transient_erfc() -> list[Row]:
+    """Transient confined strip after a head step against Carslaw & Jaeger's erfc solution: error,
+    water balance and observed order in time."""
     name = "seepage.transient_erfc"
     src = "Carslaw & Jaeger (1959): h - h0 = dh erfc(x / sqrt(4 D t)), D = K / S_s"
     l2, res = erfc_strip(1.0, tolerance=1e-3)
@@ -310,6 +323,8 @@ def case_transient_erfc() -> list[Row]:
 
 @case("seepage.transient_erfc_space", quick=False)
 def case_transient_space() -> list[Row]:
+    """The erfc strip on three meshes: the observed order in space (rows under
+    seepage.transient_erfc)."""
     errs = [erfc_strip(h, dt=0.05)[0] for h in (4.0, 2.0, 1.0)]
     order = _observed_order(errs)
     return [Row("seepage.transient_erfc", "observed order in space (finest pair; h = 4, 2, 1 m; dt = 0.05 s)", order,
