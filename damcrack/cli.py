@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -39,14 +40,19 @@ def _cmd_seepage(args) -> int:
     return 0
 
 
+def _first_sentence(text: str) -> str:
+    """Up to the first full stop that ends a sentence (not the one of "Eq. 27" or "et al. (2001)")."""
+    parts = re.split(r"(?<!\bEq)(?<!\bEqs)(?<!\bal)(?<!\bFig)(?<!\bFigs)(?<!\be\.g)(?<!\bi\.e)(?<!\bcf)(?<!\bvs)"
+                     r"(?<!\bNo)(?<!\bch)(?<!\bapprox)\.\s+(?=[A-Z(])", text, maxsplit=1)
+    return parts[0].rstrip(".")
+
+
 def _cmd_validate(args) -> int:
     from . import io
     from .validation import CASES, run_cases, to_markdown
 
     if args.list:
         # the registry as a verification manual's contents: id, subset, registered misses, what it checks
-        from .errors import InputError
-
         names = [n for n, c in CASES.items() if (not args.quick or c.quick)
                  and (args.only is None or n.startswith(args.only))]
         if not names:
@@ -56,7 +62,7 @@ def _cmd_validate(args) -> int:
         for n in names:
             c = CASES[n]
             doc = " ".join((c.fn.__doc__ or "").split())
-            first = doc.split(". ")[0].rstrip(".")
+            first = _first_sentence(doc)
             table.append([n, "quick" if c.quick else "slow", "known miss" if c.known_miss else "",
                           first[:100] + ("..." if len(first) > 100 else "")])
         _print_table(table, ["case", "subset", "status", "checks"])

@@ -53,5 +53,7 @@ def test_every_case_says_what_it_checks_and_validate_lists_them(capsys):
     assert main(["validate", "--list", "--only", "dem.beverloo"]) == 0
     out = capsys.readouterr().out
     assert "dem.beverloo_3d_fill" in out and "known miss" in out and "3 cases (0 quick)" in out
+    assert main(["validate", "--list", "--only", "erosion.seed_table4"]) == 0
+    assert "(Eq. 27) from its" in capsys.readouterr().out  # a sentence does not end at "Eq."
     assert main(["validate", "--list", "--quick"]) == 0
     assert f"{sum(c.quick for c in CASES.values())} cases" in capsys.readouterr().out
