@@ -111,6 +111,11 @@ def test_gradation_bad_input(tmp_path):
         g.d(10)
     assert sieve_size_mm("#200") == 0.075 and sieve_size_mm('3/4"') == 19.0
     assert main(["filters", "check", "--base", str(tmp_path / "missing.csv"), "--filter", str(EX / "gravel_shell.csv")]) == 2
+    # the packaged curves by name, in every command that reads a gradation; a miss lists them
+    assert Gradation.from_csv("builtin:clay_core.csv").fines_content > 50
+    with pytest.raises(InputError, match="builtin:sand_filter_fine.csv"):
+        Gradation.from_csv("builtin:nosuch.csv")
+    assert main(["filters", "check", "--base", "builtin:clay_core.csv", "--filter", "builtin:sand_filter_fine.csv"]) == 0
 
 
 def test_interpolation_convention():

@@ -101,11 +101,18 @@ class Gradation:
         Columns (header row; ``#`` lines are comments): a size column — ``size_mm``, ``size_um``
         or ``sieve`` (ASTM names) — and either ``percent_passing`` (cumulative) or
         ``percent_retained`` / ``volume_percent`` (differential, per class, e.g. a Malvern table;
-        cumulated from the fine end, each class's upper size taken as its size).
+        cumulated from the fine end, each class's upper size taken as its size). ``builtin:NAME``
+        reads one of the packaged curves (``damcrack/data/gradations``).
         """
+        from importlib import resources
+
+        packaged = resources.files("damcrack").joinpath("data/gradations")
+        if str(path).startswith("builtin:"):
+            path = str(packaged.joinpath(str(path).split(":", 1)[1]))
         p = Path(path)
         if not p.is_file():
-            raise InputError("gradation", f"file not found: {p}")
+            names = ", ".join(sorted("builtin:" + g.name for g in packaged.iterdir() if g.name.endswith(".csv")))
+            raise InputError("gradation", f"file not found: {p}", f"a gradation CSV file, or one of {names}")
         header, rows = None, []
         with open(p, newline="", encoding="utf-8") as fh:
             for lineno, line in enumerate(fh, start=1):
