@@ -569,15 +569,18 @@ def load_assess_scenario(path: str | Path | None = None) -> AssessScenario:
     for role in ("base", "filter"):
         for i, f in enumerate(getattr(scn.filters, role)):
             if not Path(f).is_file():
-                builtin = resources.files("damcrack").joinpath("data/gradations")
-                names = ", ".join(sorted("builtin:" + g.name for g in builtin.iterdir() if g.name.endswith(".csv")))
-                raise InputError(f"filters.{role}[{i}]", f"file not found: {f}", f"a gradation CSV, or {names}")
+                from .soils.gradation import packaged_curve_names
+
+                raise InputError(f"filters.{role}[{i}]", f"file not found: {f}",
+                                 f"a gradation CSV, or {', '.join(packaged_curve_names())}")
     return scn
 
 
 def _resolve_data(p: str, base) -> str:
     if p.startswith("builtin:"):
-        return str(resources.files("damcrack").joinpath("data/gradations/" + p.split(":", 1)[1]))
+        from .soils.gradation import packaged_dir
+
+        return str(packaged_dir().joinpath(p.split(":", 1)[1]))
     q = Path(p)
     return str(q if q.is_absolute() or base is None else base / q)
 

@@ -58,6 +58,17 @@ def sieve_size_mm(name: str) -> float:
     raise InputError("sieve", f"unknown sieve designation {name!r}", "ASTM E11 names such as 'No. 200', '3/4 in'")
 
 
+def packaged_dir():
+    """The folder of the packaged gradation curves (``damcrack/data/gradations``)."""
+    from importlib import resources
+
+    return resources.files("damcrack").joinpath("data/gradations")
+
+
+def packaged_curve_names() -> list[str]:
+    """The packaged gradation curves, as ``builtin:NAME`` (readable by :meth:`Gradation.from_csv`)."""
+    return sorted("builtin:" + g.name for g in packaged_dir().iterdir() if g.name.endswith(".csv"))
+
 @dataclass
 class Gradation:
     """A cumulative particle-size distribution: ``percent_passing`` at ``sizes_m`` (ascending)."""
@@ -104,15 +115,12 @@ class Gradation:
         cumulated from the fine end, each class's upper size taken as its size). ``builtin:NAME``
         reads one of the packaged curves (``damcrack/data/gradations``).
         """
-        from importlib import resources
-
-        packaged = resources.files("damcrack").joinpath("data/gradations")
         if str(path).startswith("builtin:"):
-            path = str(packaged.joinpath(str(path).split(":", 1)[1]))
+            path = str(packaged_dir().joinpath(str(path).split(":", 1)[1]))
         p = Path(path)
         if not p.is_file():
-            names = ", ".join(sorted("builtin:" + g.name for g in packaged.iterdir() if g.name.endswith(".csv")))
-            raise InputError("gradation", f"file not found: {p}", f"a gradation CSV file, or one of {names}")
+            raise InputError("gradation", f"file not found: {p}",
+                             f"a gradation CSV file, or one of {', '.join(packaged_curve_names())}")
         header, rows = None, []
         with open(p, newline="", encoding="utf-8") as fh:
             for lineno, line in enumerate(fh, start=1):
