@@ -69,6 +69,7 @@ def packaged_curve_names() -> list[str]:
     """The packaged gradation curves, as ``builtin:NAME`` (readable by :meth:`Gradation.from_csv`)."""
     return sorted("builtin:" + g.name for g in packaged_dir().iterdir() if g.name.endswith(".csv"))
 
+
 @dataclass
 class Gradation:
     """A cumulative particle-size distribution: ``percent_passing`` at ``sizes_m`` (ascending)."""
