@@ -294,13 +294,8 @@ def silo_discharge(orifice_ratio: float, width_ratio: float | None = None, fill_
     fill = DEM(part, mat, walls=sides + hopper + [floor_closed], gravity=(0.0, -g, 0.0),
                drag=g / (2.0 * math.sqrt(g * d)))
     fill.dt = fill.contact_time / steps_per_contact
-    settle_steps = 0
-    per_unit = int(math.ceil(t_unit / fill.dt))
-    for _ in range(200):
-        fill.advance(per_unit)
-        settle_steps += per_unit
-        if fill.kinetic_energy() / n < 1e-4 * m_mean * g * d:
-            break
+    settle_steps = _settle(fill, t_unit, n, 1e-4 * m_mean * g * d, f"silo D0/d={orifice_ratio:g}: settling",
+                           progress)
     surface = float(part.position[:, 1].max())  # the settled fill height, held by the refill
     floor = ct.Wall("plane", point=(0.5 * W, 0.0, 0.0), normal=(0.0, 1.0, 0.0), hole_radius=0.5 * D0)
     bottom = hopper if hopper else [floor]
@@ -406,13 +401,8 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
     fill = DEM(part, mat, walls=[wall] + hopper + [ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0))],
                gravity=(0.0, 0.0, -g), drag=g / (2.0 * math.sqrt(g * d)))
     fill.dt = fill.contact_time / steps_per_contact
-    per_unit = int(math.ceil(t_unit / fill.dt))
-    settle_steps = 0
-    for _ in range(200):
-        fill.advance(per_unit)
-        settle_steps += per_unit
-        if fill.kinetic_energy() / n < 1e-4 * m_mean * g * d:
-            break
+    settle_steps = _settle(fill, t_unit, n, 1e-4 * m_mean * g * d, f"silo 3D D0/d={orifice_ratio:g}: settling",
+                           progress)
     surface = float(np.quantile(part.position[:, 2], 0.99))  # the settled fill height, held by the refill
     floor = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0), hole_radius=0.5 * D0)
     dem = DEM(part, mat, walls=[wall] + (hopper or [floor]), gravity=(0.0, 0.0, -g), overlap_tolerance=0.25)
@@ -468,6 +458,33 @@ def _refill_3d(pos, out, surface, R, r_max, rng):
             taken = np.vstack([taken, [[x, y]]])
         todo = left
         layer += 1
+
+
+def _settle(fill, t_unit: float, n: int, threshold: float, desc: str, progress: bool) -> int:
+    """Settle a silo's fill with the orifice closed: chunks of one t_unit = sqrt(d/g), at most
+    200, until the kinetic energy per grain is below ``threshold`` (the callers' 1e-4 m g d).
+    Returns the steps taken. ``progress``: a bar over the 200 chunks."""
+    per_unit = int(math.ceil(t_unit / fill.dt))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=200, desc=desc, unit="sqrt(d/g)", leave=False)
+    steps = 0
+    try:
+        for _ in range(200):
+            fill.advance(per_unit)
+            steps += per_unit
+            per_grain = fill.kinetic_energy() / n
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix_str(f"E_k {per_grain:.1e} J a grain, settled below {threshold:.1e}")
+            if per_grain < threshold:
+                break
+    finally:
+        if bar is not None:
+            bar.close()
+    return steps
 
 
 def _discharge(dem, ndim, d, g, transient, window, target_exits, refill, near_orifice, solid_fraction, rng,
