@@ -49,15 +49,11 @@ def _first_sentence(text: str) -> str:
 
 def _cmd_validate(args) -> int:
     from . import io
-    from .validation import CASES, run_cases, to_markdown
+    from .validation import CASES, run_cases, select_cases, to_markdown
 
     if args.list:
         # the registry as a verification manual's contents: id, subset, registered misses, what it checks
-        names = [n for n, c in CASES.items() if (not args.quick or c.quick)
-                 and (args.only is None or n.startswith(args.only))]
-        if not names:
-            raise InputError("--only", f"no {'quick ' if args.quick else ''}validation case id starts with "
-                                       f"{args.only!r}", "a prefix of a case id (damcrack validate --list)")
+        names = select_cases(args.quick, args.only)
         table = []
         for n in names:
             c = CASES[n]
@@ -559,10 +555,9 @@ def _cmd_grains_pack(args) -> int:
     rng = np.random.default_rng(args.seed)
     grad = None
     if args.gradation:
-        from .scenario import _resolve_data
         from .soils.gradation import Gradation
 
-        g = Gradation.from_csv(_resolve_data(args.gradation, None))
+        g = Gradation.from_csv(args.gradation)  # a path, or builtin:NAME
         grad = (g.sizes_m, g.percent_passing)
     ndim = 2 if len(box) == 2 else 3
     lengths = list(box) + [0.0] * (3 - len(box))

@@ -55,10 +55,10 @@ def comparison_row(case_name, quantity, computed, reference, unit, source, note=
                f"difference {diff:+.1%}" + (f"; {note}" if note else ""), kind="comparison")
 
 
-def run_cases(quick: bool = False, only: str | None = None, progress: bool = False, exact: bool = False) -> list[dict]:
-    """Run the registered cases (``only``: those whose id starts with it, or equals it when
-    ``exact``) and return their rows as dicts."""
-    rows = []
+def select_cases(quick: bool = False, only: str | None = None, exact: bool = False) -> list[str]:
+    """The ids of the registered cases ``run_cases`` would run (``only``: those whose id starts
+    with it, or equals it when ``exact``); none matching ``only`` is an InputError naming the
+    nearest ids."""
     names = [n for n, c in CASES.items() if (not quick or c.quick)
              and (only is None or (n == only if exact else n.startswith(only)))]
     if only is not None and not names:
@@ -70,7 +70,14 @@ def run_cases(quick: bool = False, only: str | None = None, progress: bool = Fal
         allowed = ", ".join(near) if near else "a prefix of a case id: " + ", ".join(groups)
         raise InputError("--only", f"no {'quick ' if quick else ''}validation case id "
                                    f"{'is' if exact else 'starts with'} {only!r}", allowed)
-    for n in names:
+    return names
+
+
+def run_cases(quick: bool = False, only: str | None = None, progress: bool = False, exact: bool = False) -> list[dict]:
+    """Run the registered cases (``only``: those whose id starts with it, or equals it when
+    ``exact``) and return their rows as dicts."""
+    rows = []
+    for n in select_cases(quick, only, exact):
         t0 = time.perf_counter()
         try:
             out = CASES[n].fn()
