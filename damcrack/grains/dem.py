@@ -32,7 +32,8 @@ from numba import njit
 from ..errors import InputError, SimulationError
 from . import contacts as ct
 from . import polygon_contacts as pc
-from .particles import ELLIPSE, POLYGON, SPHERE, Particles, polygon_vertices, quaternion_step, z_quaternions
+from . import polyhedron_contacts as hc
+from .particles import ELLIPSE, POLYGON, POLYHEDRON, SPHERE, Particles, polygon_vertices, quaternion_step, z_quaternions
 
 # an ellipse's contacts are those of its inscribed polygon of this many sides (its mass and inertia
 # stay the ellipse's): the outline lies within a (1 - cos(pi / 48)) = 0.2 % of a inside the ellipse
@@ -201,6 +202,149 @@ def _advance_polygons(nsteps, dt, pos, vel, omega, theta, radius, inner, mass, i
     return start, nbr, hist
 
 
+@njit(cache=True, inline="always")
+def _inertia_apply(q, moments, i, ax, ay, az, power):
+    """R diag(I^power) R^T a for particle i (power 1 or -1): its world inertia tensor (or its
+    inverse) on a vector."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = hc._rotation(q[i, 0], q[i, 1], q[i, 2], q[i, 3])
+    bx = r00 * ax + r10 * ay + r20 * az
+    by = r01 * ax + r11 * ay + r21 * az
+    bz = r02 * ax + r12 * ay + r22 * az
+    if power > 0:
+        bx *= moments[i, 0]
+        by *= moments[i, 1]
+        bz *= moments[i, 2]
+    else:
+        bx /= moments[i, 0]
+        by /= moments[i, 1]
+        bz /= moments[i, 2]
+    return (r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz, r20 * bx + r21 * by + r22 * bz)
+
+
+@njit(cache=True, inline="always")
+def _body_turn(q0, q1, q2, q3, lx, ly, lz, axis, phi):
+    """Turn the body frame by ``phi`` about its own axis ``axis`` (q <- q (cos phi/2, sin phi/2
+    e_axis)) and the body components of a world-fixed L by -phi about it."""
+    c = math.cos(0.5 * phi)
+    s = math.sin(0.5 * phi)
+    cf = math.cos(phi)
+    sf = math.sin(phi)
+    if axis == 0:
+        q0, q1, q2, q3 = q0 * c - q1 * s, q1 * c + q0 * s, q2 * c + q3 * s, q3 * c - q2 * s
+        ly, lz = cf * ly + sf * lz, -sf * ly + cf * lz
+    elif axis == 1:
+        q0, q1, q2, q3 = q0 * c - q2 * s, q1 * c - q3 * s, q2 * c + q0 * s, q3 * c + q1 * s
+        lz, lx = cf * lz + sf * lx, -sf * lz + cf * lx
+    else:
+        q0, q1, q2, q3 = q0 * c - q3 * s, q1 * c + q2 * s, q2 * c - q1 * s, q3 * c + q0 * s
+        lx, ly = cf * lx + sf * ly, -sf * lx + cf * ly
+    return q0, q1, q2, q3, lx, ly, lz
+
+
+@njit(cache=True, inline="always")
+def _free_rotation(q, moments, angmom, i, dt):
+    """Free rotation of body i over dt at constant world angular momentum L: the splitting of
+    the rotational energy sum_k L_k^2 / 2 I_k into exact turns about the principal axes, 1/2, 2/2
+    and 3 for the whole step, then 2/2 and 1/2 (NO_SQUISH, Miller, Strange, Matubayasi & Wright
+    2002, J. Chem. Phys. 116, 8649): symplectic and time-reversible, so the energy of a
+    torque-free asymmetric top stays bounded instead of drifting."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = hc._rotation(q[i, 0], q[i, 1], q[i, 2], q[i, 3])
+    ax, ay, az = angmom[i, 0], angmom[i, 1], angmom[i, 2]
+    lx = r00 * ax + r10 * ay + r20 * az
+    ly = r01 * ax + r11 * ay + r21 * az
+    lz = r02 * ax + r12 * ay + r22 * az
+    q0, q1, q2, q3 = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+    h = 0.5 * dt
+    q0, q1, q2, q3, lx, ly, lz = _body_turn(q0, q1, q2, q3, lx, ly, lz, 0, h * lx / moments[i, 0])
+    q0, q1, q2, q3, lx, ly, lz = _body_turn(q0, q1, q2, q3, lx, ly, lz, 1, h * ly / moments[i, 1])
+    q0, q1, q2, q3, lx, ly, lz = _body_turn(q0, q1, q2, q3, lx, ly, lz, 2, dt * lz / moments[i, 2])
+    q0, q1, q2, q3, lx, ly, lz = _body_turn(q0, q1, q2, q3, lx, ly, lz, 1, h * ly / moments[i, 1])
+    q0, q1, q2, q3, lx, ly, lz = _body_turn(q0, q1, q2, q3, lx, ly, lz, 0, h * lx / moments[i, 0])
+    norm = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    q[i, 0] = q0 / norm
+    q[i, 1] = q1 / norm
+    q[i, 2] = q2 / norm
+    q[i, 3] = q3 / norm
+
+
+@njit(cache=True)
+def _advance_polyhedra(nsteps, dt, pos, vel, omega, angmom, orientation, moments, radius, inner, mass, inv_mass, fixed,
+                       bv, nvert, bplanes, nplanes, loops, counts, wv, wn, wd, gravity, ext_acc, ext_ang, drag, force,
+                       torque, box_lo, box_len, periodic, skin, max_radius, start, nbr, hist, pos_ref, walls, wprm,
+                       whist, prm, energy, stats, F, C, T, cap, ang):
+    """``nsteps`` velocity-Verlet steps of 3D convex polyhedra (:mod:`.polyhedron_contacts`).
+    Rotation by the angular momentum L (world frame): L is kicked by the torque, the orientation
+    turns in the drift as a free body at that L (:func:`_free_rotation`), and omega =
+    R diag(1/I) R^T L is recomputed at the new orientation. Torque-free, L is conserved to
+    round-off. The held angular acceleration ``ext_ang`` acts as the torque I_w ext_ang; the
+    background drag as -drag v and the torque -drag L."""
+    n = pos.shape[0]
+    half = 0.5 * dt
+    vpred = np.zeros_like(vel)
+    wpred = np.zeros_like(omega)
+    tq = np.zeros((n, 3))  # total torque of the last evaluation (contacts, external, drag)
+    lim = 0.25 * skin * skin
+    for i in range(n):
+        if not fixed[i]:
+            ex, ey, ez = _inertia_apply(orientation, moments, i, ext_ang[i, 0], ext_ang[i, 1], ext_ang[i, 2], 1)
+            tq[i, 0] = torque[i, 0] + ex - drag * angmom[i, 0]
+            tq[i, 1] = torque[i, 1] + ey - drag * angmom[i, 1]
+            tq[i, 2] = torque[i, 2] + ez - drag * angmom[i, 2]
+    for _ in range(nsteps):
+        rebuild = False
+        for i in range(n):
+            if fixed[i]:
+                for a in range(3):
+                    vpred[i, a] = vel[i, a]
+                    wpred[i, a] = omega[i, a]
+                continue
+            for a in range(3):
+                acc_a = force[i, a] * inv_mass[i] + gravity[a] + ext_acc[i, a] - drag * vel[i, a]
+                vel[i, a] += half * acc_a
+                angmom[i, a] += half * tq[i, a]
+                pos[i, a] += dt * vel[i, a]
+                vpred[i, a] = vel[i, a] + half * (force[i, a] * inv_mass[i] + gravity[a] + ext_acc[i, a]
+                                                  - drag * vel[i, a])
+            _free_rotation(orientation, moments, angmom, i, dt)
+            omega[i, 0], omega[i, 1], omega[i, 2] = _inertia_apply(orientation, moments, i, angmom[i, 0],
+                                                                   angmom[i, 1], angmom[i, 2], -1)
+            wpred[i, 0], wpred[i, 1], wpred[i, 2] = _inertia_apply(
+                orientation, moments, i, angmom[i, 0] + half * tq[i, 0], angmom[i, 1] + half * tq[i, 1],
+                angmom[i, 2] + half * tq[i, 2], -1)
+            if not rebuild:
+                dx = pos[i, 0] - pos_ref[i, 0]
+                dy = pos[i, 1] - pos_ref[i, 1]
+                dz = pos[i, 2] - pos_ref[i, 2]
+                if dx * dx + dy * dy + dz * dz > lim:
+                    rebuild = True
+        if rebuild:
+            new_start, new_nbr = _rebuild(pos, radius, skin, box_lo, box_len, periodic, max_radius, 3)
+            hist = ct.carry_history(start, nbr, hist, new_start, new_nbr, 4)
+            start = new_start
+            nbr = new_nbr
+            pos_ref[:, :] = pos
+            stats[4] += 1
+        hc.polyhedron_forces(pos, vpred, wpred, radius, inner, mass, inv_mass, fixed, orientation, bv, nvert, bplanes,
+                             nplanes, loops, counts, wv, wn, wd, start, nbr, hist, box_len, periodic, prm, walls, wprm,
+                             whist, dt, force, torque, energy, stats, F, C, T, cap, ang)
+        for i in range(n):
+            if fixed[i]:
+                continue
+            ex, ey, ez = _inertia_apply(orientation, moments, i, ext_ang[i, 0], ext_ang[i, 1], ext_ang[i, 2], 1)
+            lx = angmom[i, 0] + half * tq[i, 0]  # drag on the predicted L, as for v
+            ly = angmom[i, 1] + half * tq[i, 1]
+            lz = angmom[i, 2] + half * tq[i, 2]
+            tq[i, 0] = torque[i, 0] + ex - drag * lx
+            tq[i, 1] = torque[i, 1] + ey - drag * ly
+            tq[i, 2] = torque[i, 2] + ez - drag * lz
+            for a in range(3):
+                vel[i, a] += half * (force[i, a] * inv_mass[i] + gravity[a] + ext_acc[i, a] - drag * vel[i, a])
+                angmom[i, a] += half * tq[i, a]
+            omega[i, 0], omega[i, 1], omega[i, 2] = _inertia_apply(orientation, moments, i, angmom[i, 0],
+                                                                   angmom[i, 1], angmom[i, 2], -1)
+    return start, nbr, hist
+
+
 @njit(cache=True)
 def _min_gap(pos, radius, fixed, start, nbr, box_len, periodic, walls, far):
     """Smallest surface gap over the listed pairs and the walls (``far`` if none is nearer):
@@ -241,7 +385,8 @@ class DEM:
     """Soft-sphere DEM of ``particles`` (positions, velocities, radii, densities, ``fixed``), or,
     when a 2D set holds convex polygons or ellipses (alone or with disks), soft-polygon DEM by the
     overlap area (an ellipse as its inscribed ``ELLIPSE_SIDES``-gon, with the mean-depth-potential
-    law only).
+    law only), or, when a 3D set holds only convex polyhedra, soft-polyhedron DEM by the overlap
+    volume (:mod:`.polyhedron_contacts`).
 
     ``walls``: :class:`~damcrack.grains.contacts.Wall` list (each may carry its own material);
     ``box``: periodic axes and their lengths; ``gravity`` [m/s^2] acts on the full weight (the
@@ -262,18 +407,23 @@ class DEM:
         ellipse = p.shape_id == ELLIPSE
         flat = (p.shape_id == POLYGON) | ellipse
         self.polygons = bool(p.ndim == 2 and p.count and np.any(flat) and np.all(flat | (p.shape_id == SPHERE)))
-        if not p.spherical and not self.polygons:
-            raise InputError("contacts", "DEM contacts with polyhedra, ellipses in a 3D set, or disks mixed with other "
-                             "shapes",
-                             "spheres/disks, or 2D convex polygons and ellipses (with or without disks) only")
-        if self.polygons:
+        # 3D convex polyhedra: their own contact (polyhedron_contacts), a set of polyhedra only
+        self.polyhedra = bool(p.ndim == 3 and p.count and np.all(p.shape_id == POLYHEDRON))
+        if not p.spherical and not self.polygons and not self.polyhedra:
+            raise InputError("contacts", "DEM contacts with polyhedra mixed with spheres, ellipses in a 3D set, or "
+                             "disks mixed with other shapes",
+                             "spheres/disks, 2D convex polygons and ellipses (with or without disks), or 3D convex "
+                             "polyhedra only")
+        if self.polyhedra:
+            _check_polyhedron_contacts(material, walls)
+        elif self.polygons:
             _check_polygon_contacts(material, walls)
             if np.any(ellipse) and material.model != "mean-depth-potential":
                 raise InputError("contacts.model", f"{material.model} with ellipses (their contacts are those of "
                                  f"their inscribed {ELLIPSE_SIDES}-gons, and a many-sided polygon rocking on its "
                                  "corners gains energy from the laws that are not conservative)",
                                  "mean-depth-potential for sets with ellipses")
-        elif material.model == "mean-depth-potential":
+        elif material.model == "mean-depth-potential" and not self.polyhedra:
             raise InputError("contacts.model", "mean-depth-potential is the conservative law of overlapping 2D "
                              "polygons", "linear, hertz or overlap-volume for spheres and disks; "
                              "mean-depth-potential for sets holding 2D convex polygons or ellipses")
@@ -334,6 +484,8 @@ class DEM:
         self.mass = p.mass.copy()
         self.inv_mass = np.where(p.fixed, 0.0, 1.0 / self.mass)
         self.inv_inertia = np.where(p.fixed, 0.0, 1.0 / p.inertia)
+        if self.polyhedra:
+            self._setup_polyhedra()
         self.force = np.zeros((n, 3))
         self.torque = np.zeros((n, 3))
         self.energy = np.zeros(1)
@@ -370,16 +522,27 @@ class DEM:
         self.check_dt(self.dt)
 
     # --- set-up -----------------------------------------------------------------------------
+    def _setup_polyhedra(self):
+        """The polyhedra's contact geometry (:class:`.polyhedron_contacts.Geometry`) and the
+        angular momentum L = I_w omega the rotation steps."""
+        p = self.particles
+        self.geometry = hc.Geometry(p)
+        self.moments = p.principal_inertia()
+        self.angular_momentum = np.einsum("nij,nj->ni", p.world_inertia(), p.omega)
+        self.angular_momentum[p.fixed] = 0.0
+
     def _rebuild(self):
         p = self.particles
         old = getattr(self, "nbr", None)
         start, nbr = _rebuild(p.position, p.radius, self.skin, self.box_lo, self.box_len, self.periodic,
                               self.max_radius, self.ndim)
+        # polyhedra keep a fourth column per pair: its last separating face
+        width = 4 if getattr(self, "polyhedra", False) else 3
         if old is None:
-            self.hist = np.zeros((nbr.size, 3))
+            self.hist = np.zeros((nbr.size, width))
             self.hrol = np.zeros((nbr.size, 3))
         else:
-            self.hist = ct.carry_history(self.start, self.nbr, self.hist, start, nbr, 3)
+            self.hist = ct.carry_history(self.start, self.nbr, self.hist, start, nbr, width)
             self.hrol = ct.carry_history(self.start, self.nbr, self.hrol, start, nbr, 3)
         self.start, self.nbr = start, nbr
         self.pos_ref = p.position.copy()
@@ -388,6 +551,9 @@ class DEM:
         """Forces at the current state with zero history increment (after positions were set
         from outside, e.g. by the fluid step)."""
         p = self.particles
+        if self.polyhedra:
+            self._polyhedron_forces(0.0)
+            return
         if self.polygons:
             pc.polygon_forces(p.position, p.velocity, p.omega, p.radius, p.inner_radius, self.mass, self.inv_mass,
                               p.fixed, self.body_vertices, self.n_vertices, self.theta, self.world_vertices,
@@ -400,11 +566,24 @@ class DEM:
                 self.wrol, 0.0, self.force, self.torque, self.energy, self.stats_arr, np.empty((p.count, 12)),
                 np.empty((p.count, 8)))
 
+    def _polyhedron_forces(self, dt):
+        p, g = self.particles, self.geometry
+        b = g.clip
+        hc.polyhedron_forces(p.position, p.velocity, p.omega, p.radius, p.inner_radius, self.mass, self.inv_mass,
+                             p.fixed, p.orientation, g.body_vertices, g.n_vertices, p.planes, p.n_planes, g.loops,
+                             g.counts, g.vertices, g.normals, g.offsets, self.start, self.nbr, self.hist, self.box_len,
+                             self.periodic, self.prm, self.wall_array, self.wprm, self.whist, dt, self.force,
+                             self.torque, self.energy, self.stats_arr, b.faces, b.counts, b.tags, b.cap, b.angle)
+
     def reset(self):
         """Rebuild the neighbour list and forces after the positions were replaced from outside
         (a restart); the tangential springs of pairs that are still listed are kept."""
         if self.polygons:
             self.theta = self.particles.angle().copy()
+        if self.polyhedra:
+            p = self.particles
+            self.angular_momentum = np.einsum("nij,nj->ni", p.world_inertia(), p.omega)
+            self.angular_momentum[p.fixed] = 0.0
         self._rebuild()
         self._refresh_forces()
 
@@ -417,6 +596,8 @@ class DEM:
         out["clock"] = np.array([self.time, float(self.steps)])
         if self.polygons:
             out["theta"] = self.theta  # unwrapped, and exact (the quaternion round trip is not)
+        if self.polyhedra:
+            out["angular_momentum"] = self.angular_momentum  # exact (omega is derived from it)
         return out
 
     def load_state_arrays(self, data) -> None:
@@ -433,6 +614,11 @@ class DEM:
             self.theta = (np.array(data["theta"], float) if "theta" in data else self.particles.angle()).copy()
             pc.world_vertices(self.body_vertices, self.n_vertices, self.particles.position, self.theta,
                               self.world_vertices)
+        if self.polyhedra:
+            p = self.particles
+            self.angular_momentum = (np.array(data["angular_momentum"], float) if "angular_momentum" in data else
+                                     np.einsum("nij,nj->ni", p.world_inertia(), p.omega))
+            self.angular_momentum[p.fixed] = 0.0
 
     def min_gap(self) -> float:
         """Smallest surface gap between particles, or to a wall [m] (a skin if none is listed)."""
@@ -472,6 +658,9 @@ class DEM:
             if self.polygons:
                 # dF/d delta = k_v depth L, with L at most the circumscribed diameter
                 ktan = kv * p.depth * 2.0 * float(p.radius.max())
+            elif self.polyhedra:
+                # dF/d delta = k_v A_c, with A_c at most the circumscribed circle's area
+                ktan = kv * math.pi * float(p.radius.max()) ** 2
             else:
                 ktan = kv * (2 * math.pi * 0.5 * r * delta if self.ndim == 3 else 2 * math.sqrt(r * delta) * p.depth)
             return math.pi * math.sqrt(mstar / ktan)
@@ -503,7 +692,18 @@ class DEM:
         ext_w = np.zeros((n, 3)) if external_angular is None else np.ascontiguousarray(external_angular, float)
         if nsteps <= 0:
             return
-        if self.polygons:
+        if self.polyhedra:
+            g = self.geometry
+            b = g.clip
+            self.start, self.nbr, self.hist = _advance_polyhedra(
+                int(nsteps), float(dt), p.position, p.velocity, p.omega, self.angular_momentum, p.orientation,
+                self.moments, p.radius, p.inner_radius, self.mass, self.inv_mass, p.fixed, g.body_vertices,
+                g.n_vertices, p.planes, p.n_planes, g.loops, g.counts, g.vertices, g.normals, g.offsets,
+                self.gravity, ext_a, ext_w, self.drag, self.force, self.torque,
+                self.box_lo, self.box_len, self.periodic, self.skin, self.max_radius, self.start, self.nbr, self.hist,
+                self.pos_ref, self.wall_array, self.wprm, self.whist, self.prm, self.energy, self.stats_arr, b.faces,
+                b.counts, b.tags, b.cap, b.angle)
+        elif self.polygons:
             self.start, self.nbr, self.hist = _advance_polygons(
                 int(nsteps), float(dt), p.position, p.velocity, p.omega, self.theta, p.radius, p.inner_radius,
                 self.mass, self.inv_mass, self.inv_inertia, p.fixed, self.body_vertices, self.n_vertices,
@@ -523,10 +723,10 @@ class DEM:
         if self.polygons:
             p.orientation = z_quaternions(self.theta, n)
         if not np.isfinite(p.position).all() or self.stats_arr[3] > self.max_overlap:
-            measure = "an inscribed radius" if self.polygons else "a radius"
+            measure = "an inscribed radius" if self.polygons or self.polyhedra else "a radius"
             raise SimulationError(f"DEM overlap reached {self.stats_arr[3]:.1%} of {measure} (dt {dt:.3e} s is too "
                                   f"large for the stiffness, or the particles were driven through each other)", self.time)
-        if self.ndim == 3 and np.any(p.orientation[:, 0] != 1.0):
+        if self.ndim == 3 and not self.polyhedra and np.any(p.orientation[:, 0] != 1.0):
             p.orientation = quaternion_step(p.orientation, p.omega, nsteps * dt)
 
     def run(self, duration: float, chunk: int = 1000, callback=None, progress: bool = False):
@@ -559,6 +759,9 @@ class DEM:
     def kinetic_energy(self) -> float:
         p = self.particles
         free = ~p.fixed
+        if self.polyhedra:  # the rotation's energy with the inertia tensor: omega . L / 2
+            return float(0.5 * (self.mass[free] * (p.velocity[free] ** 2).sum(1)).sum()
+                         + 0.5 * (p.omega[free] * self.angular_momentum[free]).sum())
         return float(0.5 * (self.mass[free] * (p.velocity[free] ** 2).sum(1)).sum()
                      + 0.5 * (p.inertia[free] * (p.omega[free] ** 2).sum(1)).sum())
 
@@ -593,6 +796,26 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
         if w.material is not None and w.material.model == "hertz":
             raise InputError("walls.material.model", "hertz with polygons",
                              "linear, overlap-volume or mean-depth-potential")
+
+
+def _check_polyhedron_contacts(material: ct.ContactMaterial, walls) -> None:
+    """What the polyhedron contact supports: the volume laws (linear on the mean depth, the
+    report's overlap-volume), sliding friction and plane walls without a hole."""
+    if material.model not in ("linear", "overlap-volume"):
+        raise InputError("contacts.model", f"{material.model} with polyhedra",
+                         "linear (on the mean depth V / A_c) or overlap-volume for polyhedra")
+    if material.rolling_friction > 0:
+        raise InputError("contacts.rolling_friction", f"{material.rolling_friction} (polyhedra roll on their "
+                         "edges; the rolling spring is for spheres)", "0 for polyhedra")
+    if material.lubrication:
+        raise InputError("contacts.lubrication", "the lubrication correction is written for spheres",
+                         "false for polyhedra")
+    for w in walls:
+        if not (w.kind == "plane" and w.hole_radius == 0):
+            raise InputError("walls.kind", f"{w.kind} (hole radius {w.hole_radius}) with polyhedra",
+                             "plane walls without a hole, for polyhedra")
+        if w.material is not None and w.material.model not in ("linear", "overlap-volume"):
+            raise InputError("walls.material.model", f"{w.material.model} with polyhedra", "linear or overlap-volume")
 
 
 def hertz_contact_time(mstar: float, rstar: float, estar: float, impact_velocity: float) -> float:

@@ -701,3 +701,98 @@ def _mean_depth_potential_rows(name):
                             f"{out['final_kinetic_over_release']:.2f} after 1 s, spin {out['final_spin']:.2f} rad/s",
                             kind="comparison"))
     return rows
+
+
+@case("dem.polyhedron_contacts")
+def polyhedron_contacts():
+    """3D convex polyhedra by their overlap volume: the clipped overlap against qhull and a closed
+    form, restitution and duration of a cube's face-on impact, sliding, sticking and tipping of a
+    block on an incline, the momenta of an isolated cluster of irregular polyhedra, and the
+    torque-free rotation of an asymmetric block against Euler's equations."""
+    from ..grains import polyhedron_experiments as px
+
+    name = "dem.polyhedron_contacts"
+    rows = []
+    ref = px.overlap_against_qhull(pairs=200)
+    qhull = "qhull (scipy HalfspaceIntersection + ConvexHull of the two sets of half-spaces; Barber et al. 1996)"
+    rows.append(Row(name, "overlap volume of 200 random pairs of 12-point hulls: largest relative error", ref["volume_error"],
+                    0.0, "-", "below 1e-10", bool(ref["volume_error"] < 1e-10), qhull,
+                    f"{ref['overlapping']} overlapping pairs; {ref['empty']} apart, {ref['wrong_empty']} of them "
+                    "given a volume"))
+    rows.append(Row(name, "the same: largest centroid error / circumradius", ref["centroid_error"], 0.0, "-",
+                    "below 1e-10", bool(ref["centroid_error"] < 1e-10 and ref["wrong_empty"] == 0), qhull,
+                    f"closure of the two vector areas |S_A + S_B| / |S_A| <= {ref['closure']:.1e}"))
+    box = px.offset_cubes()
+    closed = "closed form: two aligned cubes offset by (0.3, 0.2, 0.1) sides overlap in a box"
+    rows.append(relative_row(name, "offset cubes: overlap volume", box["volume"], box["volume_ref"], "m^3", 1e-12,
+                             closed))
+    rows.append(Row(name, "offset cubes: |n - n_ref| and |A_c - A_ref| / A_ref (normal from the vector area of A's "
+                    "faces inside B)", float(max(np.linalg.norm(box["normal"] - box["normal_ref"]),
+                                                 abs(box["area"] / box["area_ref"] - 1))), 0.0, "-", "below 1e-12",
+                    bool(np.linalg.norm(box["normal"] - box["normal_ref"]) < 1e-12
+                         and abs(box["area"] / box["area_ref"] - 1) < 1e-12), closed,
+                    f"centroid off by {np.linalg.norm(box['centroid'] - box['centroid_ref']):.1e} m"))
+    law = "input (alpha(e) from the contact ODE, on the mean depth V/A_c)"
+    for e in (0.5, 0.9):
+        out = px.cube_wall_impact(e)
+        rows.append(relative_row(name, f"restitution, cube falling flat on a wall, linear, e = {e}", out["restitution"],
+                                 e, "-", 0.01, law, f"dt = t_c/100; spin {out['spin']:.1e} rad/s, sideways "
+                                 f"{out['sideways']:.1e} m/s after"))
+    for model, k in (("linear", 1.0e4), ("overlap-volume", 1.0e10)):
+        out = px.cube_wall_impact(1.0, model=model, stiffness=k)
+        rows.append(relative_row(name, f"undamped face-on contact duration of a cube on a wall, {model}",
+                                 out["duration"], out["undamped_duration"], "s", 0.01,
+                                 "pi sqrt(m/k), k = k_n (linear) or k_v side^2 (overlap-volume, Eq. 51)",
+                                 f"restitution {out['restitution']:.6f}"))
+    g = 9.81
+    for tilt in (20.0, 35.0):
+        out = px.block_on_incline(tilt_deg=tilt, friction=0.5)
+        t = math.radians(tilt)
+        if math.tan(t) <= 0.5:
+            scale = g * math.sin(t)
+            rows.append(Row(name, f"cube on a {tilt:g} deg incline, mu 0.5 (sticks): acceleration / g sin",
+                            out["acceleration"] / scale, 0.0, "-", "absolute 0.01",
+                            abs(out["acceleration"]) / scale <= 0.01, "Coulomb: sticks while tan(theta) <= mu",
+                            f"displacement {out['displacement']:.2e} m"))
+        else:
+            rows.append(relative_row(name, f"cube on a {tilt:g} deg incline, mu 0.5 (slides): acceleration",
+                                     out["acceleration"], g * (math.sin(t) - 0.5 * math.cos(t)), "m/s^2", 0.005,
+                                     "g (sin theta - mu cos theta)",
+                                     f"it rocks on its leading edge while it slides: pitch rate up to "
+                                     f"{out['pitch_rate']:.2f} rad/s, tilt up to {out['largest_tilt_deg']:.2g} deg"))
+    threshold = math.degrees(math.atan(0.5))
+    for tilt, tips in ((26.0, False), (27.0, True)):
+        out = px.block_on_incline(size=(1e-3, 1e-3, 2e-3), tilt_deg=tilt, friction=1.0)
+        tilt_end = out["final_tilt_deg"]
+        ok = tilt_end > 80.0 if tips else tilt_end < 5.0
+        rows.append(Row(name, f"block 1 x 1 x 2 mm on a {tilt:g} deg incline, mu 1: final tilt "
+                              f"({'tips' if tips else 'stands'})", tilt_end, 90.0 if tips else 0.0, "deg",
+                        "above 80" if tips else "below 5", bool(ok),
+                        f"rigid body: tips when tan(theta) > width/height, at {threshold:.2f} deg",
+                        f"largest tilt {out['largest_tilt_deg']:.3g} deg"))
+    out = px.polyhedron_cluster(friction=0.5, restitution=0.5)
+    rows.append(Row(name, "isolated cluster of 27 irregular 10-point polyhedra, mu 0.5, e 0.5: largest change of "
+                          "momentum / sum of m |v|", out["momentum_change"], 0.0, "-", "below 1e-12",
+                    bool(out["momentum_change"] < 1e-12), "Newton's third law (pairwise forces)",
+                    f"{out['steps']} steps, up to {out['most_contacts']} contacts at once"))
+    rows.append(Row(name, "the same: largest change of angular momentum / sum of m |x||v| + |L|",
+                    out["angular_momentum_change"], 0.0, "-", "below 1e-10", bool(out["angular_momentum_change"] < 1e-10),
+                    "equal and opposite forces through one contact point", ""))
+    out = px.polyhedron_cluster(friction=0.0, restitution=1.0)
+    rows.append(Row(name, "the same cluster, frictionless and elastic: energy change (E - E0) / E0 at the end",
+                    out["energy_change"], 0.0, "-", "comparison only", True,
+                    "energy conservation (the volume law acting at the overlap centroid is not derived from a "
+                    "potential)", f"change {out['energy_change']:+.2%} at the end, largest {out['largest_energy_change']:.1%} "
+                    f"at a sample (elastic energy k delta^2/2 mid-contact); the same at dt/10 (docs/dem.md)",
+                    kind="comparison"))
+    out = px.free_rotation()
+    euler = "Euler's equations of the torque-free top (scipy DOP853, rtol 1e-12)"
+    rows.append(Row(name, "torque-free 3 x 2 x 1 mm block spun about its intermediate axis: largest body-frame "
+                          "|omega - omega_ref| / |omega0|", out["omega_error"], 0.0, "-", "below 1e-4",
+                    bool(out["omega_error"] < 1e-4), euler,
+                    f"{out['steps']} steps of 5e-6 s, {out['flips']} flip(s) of the spin; angular momentum change "
+                    f"{out['angular_momentum_change']:.1e}"))
+    rows.append(Row(name, "the same: largest relative kinetic-energy error", out["energy_error"], 0.0, "-",
+                    "below 1e-6", bool(out["energy_error"] < 1e-6), "energy conservation of the free rotation "
+                    "(NO_SQUISH splitting, Miller et al. 2002)", "second order: 4.4e-9 at half the step"))
+    return rows

@@ -1,0 +1,653 @@
+"""DEM contacts of convex polyhedra (3D), by the volume of their overlap.
+
+Two convex polyhedra A and B in contact overlap in a convex polyhedron: A's faces clipped by
+every plane of B (Sutherland-Hodgman on each face, the cut closed by a cap face on B's plane;
+e.g. Nassauer & Kuna 2013, Comput. Part. Mech. 1, who use the same clipping for polyhedral
+DEM). Of that overlap:
+
+* ``V``, its volume, and ``c``, its centroid (tetrahedra from an interior point);
+* ``S_A``, the vector area of its boundary that is A's surface (A's faces inside B), and
+  ``S_B`` the part that is B's. Their sum is zero (a closed surface), and moving A rigidly by
+  dx changes the overlap by dV = S_A . dx, so S_A is grad_x V: the normal is
+  ``n = (S_B - S_A) / |S_B - S_A|``, from B into A, and the contact area ``A_c = |S_B - S_A| / 2``
+  (the vector areas halved and differenced so that round-off does not favour one body). For two
+  aligned blocks face to face, n is the faces' normal and A_c their common area.
+
+This is the 3D form of the 2D polygon contact (:mod:`damcrack.grains.polygon_contacts`, where the
+chord plays the part of S). The force acts at the overlap's centroid, so a normal force off the
+line of centres turns the grains; v_n and the slip are those of the two material points there
+(v + omega x r for each body). Normal force, by ``ContactMaterial.model``:
+
+* ``linear``: F_n = k_n delta - gamma_n v_n on the mean depth delta = V / A_c, gamma_n =
+  alpha(e) sqrt(m* k_n) as for spheres (a face-on contact of two blocks is exactly the spheres'
+  spring);
+* ``overlap-volume``: the report's Eq. 51 as a force, F_n = k_v V - d_v V v_n;
+* ``hertz`` and ``mean-depth-potential`` are refused for polyhedra.
+
+Tangential force: the spring on the accumulated slip with the Coulomb cap of
+:mod:`damcrack.grains.contacts` (history per listed pair, kept across rebuilds); k_t = ratio x k_n
+(linear) or ratio x k_v A_c (the volume law's tangent stiffness). Like the 2D area law acting at
+the centroid, this law is not derived from a potential: an elastic frictionless contact does not
+give back exactly the energy it took (docs/dem.md gives the measured amounts).
+
+Plane walls (without a hole) act on the part of the polyhedron beyond the plane: the clip by the
+one plane, with the same n, A_c and centroid (n is then the wall's normal).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import contacts as ct
+
+
+def face_loops(planes: np.ndarray, n_planes: int, scale: float):
+    """Body-frame vertices (V, 3) and face loops of a convex polyhedron given by its planes
+    (n, d), n . x <= d inside, the origin inside. Returns (vertices, loops (F, M) int, -1 padded,
+    counts (F,)); each loop runs counter-clockwise seen from outside (about the face's outward
+    normal), which the clipped faces keep and the volume sums need."""
+    from scipy.spatial import HalfspaceIntersection
+
+    pl = np.asarray(planes[:n_planes], float)
+    hs = np.column_stack([pl[:, :3], -pl[:, 3]])  # A x + b <= 0
+    pts = HalfspaceIntersection(hs, np.zeros(3)).intersections
+    # corners where more than three planes meet come once per triple: merge them
+    tol = 1e-9 * scale
+    verts: list[np.ndarray] = []
+    for p in pts:
+        if not any(np.linalg.norm(p - q) <= tol for q in verts):
+            verts.append(p)
+    v = np.array(verts)
+    loops, counts = [], []
+    for f in range(n_planes):
+        n, d = pl[f, :3], pl[f, 3]
+        on = np.flatnonzero(np.abs(v @ n - d) <= 1e-7 * scale)
+        if len(on) < 3:
+            raise ValueError(f"face {f} of the polyhedron has fewer than 3 corners")
+        centre = v[on].mean(axis=0)
+        u = v[on[0]] - centre
+        u /= np.linalg.norm(u)
+        w = np.cross(n, u)
+        ang = np.arctan2((v[on] - centre) @ w, (v[on] - centre) @ u)
+        loops.append(on[np.argsort(ang)])
+        counts.append(len(on))
+    m = max(counts)
+    table = -np.ones((n_planes, m), np.int64)
+    for f, lp in enumerate(loops):
+        table[f, : len(lp)] = lp
+    return v, table, np.array(counts, np.int64)
+
+
+@njit(cache=True, inline="always")
+def _rotation(q0, q1, q2, q3):
+    """Body -> world rotation matrix of the unit quaternion (w, x, y, z), row by row."""
+    return (1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 - q0 * q3), 2 * (q1 * q3 + q0 * q2),
+            2 * (q1 * q2 + q0 * q3), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 - q0 * q1),
+            2 * (q1 * q3 - q0 * q2), 2 * (q2 * q3 + q0 * q1), 1 - 2 * (q1 * q1 + q2 * q2))
+
+
+@njit(cache=True)
+def world_geometry(pos, orientation, body_vertices, n_vertices, body_planes, n_planes, wv, wn, wd):
+    """World vertices wv[i, m] = x_i + R_i v_m, face normals wn[i, f] = R_i n_f and plane offsets
+    wd[i, f] = d_f + n_w . x_i of every polyhedron."""
+    for i in range(pos.shape[0]):
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = _rotation(orientation[i, 0], orientation[i, 1],
+                                                                orientation[i, 2], orientation[i, 3])
+        for m in range(n_vertices[i]):
+            bx = body_vertices[i, m, 0]
+            by = body_vertices[i, m, 1]
+            bz = body_vertices[i, m, 2]
+            wv[i, m, 0] = pos[i, 0] + r00 * bx + r01 * by + r02 * bz
+            wv[i, m, 1] = pos[i, 1] + r10 * bx + r11 * by + r12 * bz
+            wv[i, m, 2] = pos[i, 2] + r20 * bx + r21 * by + r22 * bz
+        for f in range(n_planes[i]):
+            bx = body_planes[i, f, 0]
+            by = body_planes[i, f, 1]
+            bz = body_planes[i, f, 2]
+            nx = r00 * bx + r01 * by + r02 * bz
+            ny = r10 * bx + r11 * by + r12 * bz
+            nz = r20 * bx + r21 * by + r22 * bz
+            wn[i, f, 0] = nx
+            wn[i, f, 1] = ny
+            wn[i, f, 2] = nz
+            wd[i, f] = body_planes[i, f, 3] + nx * pos[i, 0] + ny * pos[i, 1] + nz * pos[i, 2]
+
+
+class Geometry:
+    """The polyhedra of a particle set as the contact kernels read them: body-frame vertices
+    (N, V, 3) and their counts, face loops (N, F, M) (indices into the vertices, counter-clockwise
+    about the outward normal) with their lengths (N, F), the world vertices, normals and plane
+    offsets of the last :meth:`update`, and the clipping scratch arrays. Face loops are found once
+    per distinct shape (identical planes share them)."""
+
+    def __init__(self, particles):
+        p = particles
+        n = p.count
+        cache: dict = {}
+        shapes = []
+        for i in range(n):
+            key = p.planes[i, : p.n_planes[i]].tobytes()
+            if key not in cache:
+                cache[key] = face_loops(p.planes[i], int(p.n_planes[i]), float(p.radius[i]))
+            shapes.append(cache[key])
+        mv = max(len(v) for v, _, _ in shapes)
+        mf = p.planes.shape[1]
+        ml = max(t.shape[1] for _, t, _ in shapes)
+        self.planes = p.planes
+        self.n_planes = p.n_planes
+        self.body_vertices = np.zeros((n, mv, 3))
+        self.n_vertices = np.zeros(n, np.int64)
+        self.loops = -np.ones((n, mf, ml), np.int64)
+        self.counts = np.zeros((n, mf), np.int64)
+        for i, (v, table, counts) in enumerate(shapes):
+            self.body_vertices[i, : len(v)] = v
+            self.n_vertices[i] = len(v)
+            self.loops[i, : table.shape[0], : table.shape[1]] = table
+            self.counts[i, : len(counts)] = counts
+        self.vertices = np.zeros((n, mv, 3))
+        self.normals = np.zeros((n, mf, 3))
+        self.offsets = np.zeros((n, mf))
+        self.clip = ClipBuffers(mf, ml)
+        self.scale = np.asarray(p.radius, float)
+
+    def update(self, position, orientation) -> None:
+        """World vertices, normals and offsets at these positions and orientations."""
+        world_geometry(position, orientation, self.body_vertices, self.n_vertices, self.planes, self.n_planes,
+                       self.vertices, self.normals, self.offsets)
+
+    def pair(self, i: int, j: int, shift=(0.0, 0.0, 0.0)):
+        """Overlap of polyhedron i with j (shifted by ``shift``) at the last update: (V, centroid
+        (3,), S_A (3,), S_B (3,))."""
+        b = self.clip
+        r = pair_overlap(self.vertices, self.loops, self.counts, self.n_planes, self.normals, self.offsets, i, j,
+                         float(shift[0]), float(shift[1]), float(shift[2]), 1e-12 * float(self.scale[i]), b.faces,
+                         b.counts, b.tags, b.cap, b.angle)
+        return r[0], np.array(r[1:4]), np.array(r[4:7]), np.array(r[7:10])
+
+    def plane(self, i: int, normal, offset: float):
+        """Part of polyhedron i in the half-space normal . x <= offset: as :meth:`pair`."""
+        b = self.clip
+        r = plane_overlap(self.vertices, self.loops, self.counts, self.n_planes, i, float(normal[0]),
+                          float(normal[1]), float(normal[2]), float(offset), 1e-12 * float(self.scale[i]), b.faces,
+                          b.counts, b.tags, b.cap, b.angle)
+        return r[0], np.array(r[1:4]), np.array(r[4:7]), np.array(r[7:10])
+
+
+class ClipBuffers:
+    """Scratch arrays of the clipping (two face sets, ping-ponged, and the cap), sized for the
+    largest pair: faces <= F_A + F_B, a face's corners <= its own + F_B, a cap's <= the faces."""
+
+    def __init__(self, max_faces: int, max_loop: int):
+        mf = 2 * max_faces + 1
+        mv = max(max_loop + max_faces, mf) + 2
+        self.faces = np.zeros((2, mf, mv, 3))
+        self.counts = np.zeros((2, mf), np.int64)
+        self.tags = np.zeros((2, mf), np.int64)
+        self.cap = np.zeros((mv, 3))
+        self.angle = np.zeros(mv)
+
+
+@njit(cache=True)
+def _clip_faces(F, C, T, src, nf, nx, ny, nz, d, tag, cap, ang, tol):
+    """Clip the face set ``src`` (nf faces) by the half-space n . x <= d into the other set; the
+    cut is closed by a cap face (tag ``tag``) on the plane. Returns the new face count (0: the
+    overlap is empty). A plane that cuts nothing leaves the set as it is (no cap: a face lying in
+    the plane is not doubled)."""
+    dst = 1 - src
+    cut = False
+    inside = False
+    for f in range(nf):
+        for k in range(C[src, f]):
+            s = nx * F[src, f, k, 0] + ny * F[src, f, k, 1] + nz * F[src, f, k, 2] - d
+            if s > 0.0:
+                cut = True
+            else:
+                inside = True
+    if not inside:
+        return 0
+    if not cut:
+        # copy through (ping-pong must land in dst)
+        for f in range(nf):
+            m = C[src, f]
+            for k in range(m):
+                for a in range(3):
+                    F[dst, f, k, a] = F[src, f, k, a]
+            C[dst, f] = m
+            T[dst, f] = T[src, f]
+        return nf
+    nout = 0
+    ncap = 0
+    for f in range(nf):
+        m = C[src, f]
+        k_out = 0
+        for k in range(m):
+            k2 = k + 1 if k + 1 < m else 0
+            px = F[src, f, k, 0]
+            py = F[src, f, k, 1]
+            pz = F[src, f, k, 2]
+            qx = F[src, f, k2, 0]
+            qy = F[src, f, k2, 1]
+            qz = F[src, f, k2, 2]
+            sp = nx * px + ny * py + nz * pz - d
+            sq = nx * qx + ny * qy + nz * qz - d
+            if sp <= 0.0:
+                F[dst, nout, k_out, 0] = px
+                F[dst, nout, k_out, 1] = py
+                F[dst, nout, k_out, 2] = pz
+                k_out += 1
+                if sp == 0.0:
+                    ncap = _add_cap(cap, ncap, px, py, pz, tol)
+            if (sp < 0.0 and sq > 0.0) or (sp > 0.0 and sq < 0.0):
+                # from the inside end, so the two faces sharing the edge get the same bits
+                if sp < 0.0:
+                    t = sp / (sp - sq)
+                    x = px + t * (qx - px)
+                    y = py + t * (qy - py)
+                    z = pz + t * (qz - pz)
+                else:
+                    t = sq / (sq - sp)
+                    x = qx + t * (px - qx)
+                    y = qy + t * (py - qy)
+                    z = qz + t * (pz - qz)
+                F[dst, nout, k_out, 0] = x
+                F[dst, nout, k_out, 1] = y
+                F[dst, nout, k_out, 2] = z
+                k_out += 1
+                ncap = _add_cap(cap, ncap, x, y, z, tol)
+        if k_out >= 3:
+            C[dst, nout] = k_out
+            T[dst, nout] = T[src, f]
+            nout += 1
+    if ncap >= 3:
+        # order the cap counter-clockwise about n (outward for the half-space)
+        mx = my = mz = 0.0
+        for k in range(ncap):
+            mx += cap[k, 0]
+            my += cap[k, 1]
+            mz += cap[k, 2]
+        mx /= ncap
+        my /= ncap
+        mz /= ncap
+        # u: a unit vector perpendicular to n; w = n x u
+        if abs(nx) < 0.6:
+            ux, uy, uz = 0.0, -nz, ny
+        else:
+            ux, uy, uz = nz, 0.0, -nx
+        un = math.sqrt(ux * ux + uy * uy + uz * uz)
+        ux /= un
+        uy /= un
+        uz /= un
+        wx = ny * uz - nz * uy
+        wy = nz * ux - nx * uz
+        wz = nx * uy - ny * ux
+        for k in range(ncap):
+            rx = cap[k, 0] - mx
+            ry = cap[k, 1] - my
+            rz = cap[k, 2] - mz
+            ang[k] = math.atan2(rx * wx + ry * wy + rz * wz, rx * ux + ry * uy + rz * uz)
+        for k in range(1, ncap):  # insertion sort: a handful of corners
+            a = ang[k]
+            x = cap[k, 0]
+            y = cap[k, 1]
+            z = cap[k, 2]
+            j = k - 1
+            while j >= 0 and ang[j] > a:
+                ang[j + 1] = ang[j]
+                cap[j + 1, 0] = cap[j, 0]
+                cap[j + 1, 1] = cap[j, 1]
+                cap[j + 1, 2] = cap[j, 2]
+                j -= 1
+            ang[j + 1] = a
+            cap[j + 1, 0] = x
+            cap[j + 1, 1] = y
+            cap[j + 1, 2] = z
+        for k in range(ncap):
+            F[dst, nout, k, 0] = cap[k, 0]
+            F[dst, nout, k, 1] = cap[k, 1]
+            F[dst, nout, k, 2] = cap[k, 2]
+        C[dst, nout] = ncap
+        T[dst, nout] = tag
+        nout += 1
+    if nout < 4:
+        return 0  # flat or empty: no volume
+    return nout
+
+
+@njit(cache=True, inline="always")
+def _add_cap(cap, ncap, x, y, z, tol):
+    """Append a cap corner unless it repeats one (a corner where several cut faces meet)."""
+    for k in range(ncap):
+        dx = cap[k, 0] - x
+        dy = cap[k, 1] - y
+        dz = cap[k, 2] - z
+        if dx * dx + dy * dy + dz * dz <= tol * tol:
+            return ncap
+    if ncap < cap.shape[0]:
+        cap[ncap, 0] = x
+        cap[ncap, 1] = y
+        cap[ncap, 2] = z
+        ncap += 1
+    return ncap
+
+
+@njit(cache=True)
+def _load_faces(F, C, T, wv, loops, counts, i, nfaces):
+    """A's faces (polyhedron i) into face set 0, tagged 1 (A)."""
+    for f in range(nfaces):
+        m = counts[i, f]
+        for k in range(m):
+            v = loops[i, f, k]
+            F[0, f, k, 0] = wv[i, v, 0]
+            F[0, f, k, 1] = wv[i, v, 1]
+            F[0, f, k, 2] = wv[i, v, 2]
+        C[0, f] = m
+        T[0, f] = 1
+
+
+@njit(cache=True)
+def _measure(F, C, T, src, nf):
+    """Volume, centroid and the vector areas of the A-tagged (tag 1) and the other faces of face
+    set ``src``: (V, cx, cy, cz, SAx, SAy, SAz, SBx, SBy, SBz)."""
+    ox = oy = oz = 0.0
+    cnt = 0
+    for f in range(nf):
+        for k in range(C[src, f]):
+            ox += F[src, f, k, 0]
+            oy += F[src, f, k, 1]
+            oz += F[src, f, k, 2]
+            cnt += 1
+    ox /= cnt
+    oy /= cnt
+    oz /= cnt
+    vol = cx = cy = cz = 0.0
+    sax = say = saz = sbx = sby = sbz = 0.0
+    for f in range(nf):
+        m = C[src, f]
+        p0x = F[src, f, 0, 0] - ox
+        p0y = F[src, f, 0, 1] - oy
+        p0z = F[src, f, 0, 2] - oz
+        fx = fy = fz = 0.0
+        for k in range(1, m - 1):
+            p1x = F[src, f, k, 0] - ox
+            p1y = F[src, f, k, 1] - oy
+            p1z = F[src, f, k, 2] - oz
+            p2x = F[src, f, k + 1, 0] - ox
+            p2y = F[src, f, k + 1, 1] - oy
+            p2z = F[src, f, k + 1, 2] - oz
+            # triangle (p0, p1, p2): twice its vector area about its own corner p0
+            e1x = p1x - p0x
+            e1y = p1y - p0y
+            e1z = p1z - p0z
+            e2x = p2x - p0x
+            e2y = p2y - p0y
+            e2z = p2z - p0z
+            ax = e1y * e2z - e1z * e2y
+            ay = e1z * e2x - e1x * e2z
+            az = e1x * e2y - e1y * e2x
+            fx += ax
+            fy += ay
+            fz += az
+            v6 = p0x * ax + p0y * ay + p0z * az  # 6 x the tetrahedron (o, p0, p1, p2)
+            vol += v6
+            cx += v6 * (p0x + p1x + p2x)
+            cy += v6 * (p0y + p1y + p2y)
+            cz += v6 * (p0z + p1z + p2z)
+        if T[src, f] == 1:
+            sax += fx
+            say += fy
+            saz += fz
+        else:
+            sbx += fx
+            sby += fy
+            sbz += fz
+    if vol <= 0.0:
+        return 0.0, ox, oy, oz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    # centroid of a tetrahedron with a corner at o: (p0 + p1 + p2) / 4 from o
+    cx = ox + cx / (4.0 * vol)
+    cy = oy + cy / (4.0 * vol)
+    cz = oz + cz / (4.0 * vol)
+    return vol / 6.0, cx, cy, cz, 0.5 * sax, 0.5 * say, 0.5 * saz, 0.5 * sbx, 0.5 * sby, 0.5 * sbz
+
+
+@njit(cache=True)
+def pair_overlap(wv, loops, counts, nplanes, wn, wd, i, j, sx, sy, sz, tol, F, C, T, cap, ang):
+    """Overlap of polyhedron i with polyhedron j's image shifted by (sx, sy, sz): i's faces
+    clipped by j's planes. Returns (V, c (3), S_A (3), S_B (3)) as :func:`_measure`."""
+    nf = nplanes[i]
+    _load_faces(F, C, T, wv, loops, counts, i, nf)
+    src = 0
+    for f in range(nplanes[j]):
+        nx = wn[j, f, 0]
+        ny = wn[j, f, 1]
+        nz = wn[j, f, 2]
+        nf = _clip_faces(F, C, T, src, nf, nx, ny, nz, wd[j, f] + nx * sx + ny * sy + nz * sz, -1, cap, ang, tol)
+        if nf == 0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        src = 1 - src
+    return _measure(F, C, T, src, nf)
+
+
+@njit(cache=True)
+def plane_overlap(wv, loops, counts, nplanes, i, nx, ny, nz, d, tol, F, C, T, cap, ang):
+    """Part of polyhedron i in the half-space n . x <= d (a wall's solid side, n its normal into
+    the grains' side): (V, c (3), S_A (3), S_B (3)) as :func:`_measure`."""
+    nf = nplanes[i]
+    _load_faces(F, C, T, wv, loops, counts, i, nf)
+    nf = _clip_faces(F, C, T, 0, nf, nx, ny, nz, d, -1, cap, ang, tol)
+    if nf == 0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    return _measure(F, C, T, 1, nf)
+
+
+@njit(cache=True, inline="always")
+def _separates(wv, nvert, wn, wd, a, b, f, sx, sy, sz):
+    """Whether face f of polyhedron b (its image shifted by s) has every corner of a strictly
+    outside (a separating plane)."""
+    nx = wn[b, f, 0]
+    ny = wn[b, f, 1]
+    nz = wn[b, f, 2]
+    d = wd[b, f] + nx * sx + ny * sy + nz * sz
+    for m in range(nvert[a]):
+        if nx * wv[a, m, 0] + ny * wv[a, m, 1] + nz * wv[a, m, 2] <= d:
+            return False
+    return True
+
+
+@njit(cache=True)
+def separating_face(wv, nvert, wn, wd, nplanes, i, j, sx, sy, sz, cached):
+    """A face plane that separates polyhedra i and j (j's image shifted by s), tried first from
+    ``cached`` (the one found last step for this pair): f + 1 for face f of j, -(f + 1) for face
+    f of i, 0 if no face separates them (they may still be apart, across a pair of edges: the
+    clip then finds no volume). The face test is the cheap half of the separating-axis test; it
+    spares the clipping of most listed pairs that do not touch."""
+    if cached > 0 and _separates(wv, nvert, wn, wd, i, j, cached - 1, sx, sy, sz):
+        return cached
+    if cached < 0 and _separates(wv, nvert, wn, wd, j, i, -cached - 1, -sx, -sy, -sz):
+        return cached
+    for f in range(nplanes[j]):
+        if _separates(wv, nvert, wn, wd, i, j, f, sx, sy, sz):
+            return f + 1
+    # j's corners shifted by s against i's planes: the same as i's planes shifted by -s
+    for f in range(nplanes[i]):
+        if _separates(wv, nvert, wn, wd, j, i, f, -sx, -sy, -sz):
+            return -(f + 1)
+    return 0
+
+
+@njit(cache=True, inline="always")
+def _normal_area(vol, sax, say, saz, sbx, sby, sbz, fx, fy, fz):
+    """Contact normal (from B into A) and area from the vector areas; when they vanish (one body
+    inside the other) the normal falls back to (fx, fy, fz) and the area to V^(2/3)."""
+    nx = sbx - sax
+    ny = sby - say
+    nz = sbz - saz
+    s = math.sqrt(nx * nx + ny * ny + nz * nz)
+    if s > 1e-12 * vol ** (2.0 / 3.0):
+        return nx / s, ny / s, nz / s, 0.5 * s
+    f = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if f == 0.0:
+        fz = f = 1.0
+    return fx / f, fy / f, fz / f, vol ** (2.0 / 3.0)
+
+
+@njit(cache=True, inline="always")
+def volume_force(prm, vol, area, nx, ny, nz, rix, riy, riz, rjx, rjy, rjz, vix, viy, viz, wix, wiy, wiz, vjx, vjy, vjz,
+                 wjx, wjy, wjz, mstar, hist, k, dt):
+    """Force on i of one overlap of volume ``vol`` and contact area ``area``, normal n from j into
+    i, the point at r_i from i's centroid and r_j from j's. ``hist[k]``: tangential slip, updated.
+    Returns (F (3), F_n, elastic energy, mean depth)."""
+    # velocities of the two material points at the contact point: v + omega x r
+    vcx = (vix + wiy * riz - wiz * riy) - (vjx + wjy * rjz - wjz * rjy)
+    vcy = (viy + wiz * rix - wix * riz) - (vjy + wjz * rjx - wjx * rjz)
+    vcz = (viz + wix * riy - wiy * rix) - (vjz + wjx * rjy - wjy * rjx)
+    vn = vcx * nx + vcy * ny + vcz * nz
+    vtx = vcx - vn * nx
+    vty = vcy - vn * ny
+    vtz = vcz - vn * nz
+    delta = vol / area
+    if int(prm[ct.P_MODEL]) == ct.LINEAR:
+        kn = prm[ct.P_STIFF]
+        fel = kn * delta
+        gamma_n = prm[ct.P_ALPHA] * math.sqrt(mstar * kn)
+        # the spheres' first-contact weighting of the dashpot (see contacts.contact_force)
+        if dt > 0.0 and vn < 0.0 and delta < -vn * dt:
+            gamma_n *= 0.5 + delta / (-vn * dt)
+        kt = prm[ct.P_SHEAR] * kn
+        gamma_t = prm[ct.P_TDAMP] * prm[ct.P_ALPHA] * math.sqrt(mstar * kt)
+        epot = 0.5 * kn * delta * delta
+    else:
+        fel = prm[ct.P_STIFF] * vol
+        gamma_n = prm[ct.P_ALPHA] * vol
+        kt = prm[ct.P_SHEAR] * prm[ct.P_STIFF] * area
+        gamma_t = 0.0
+        epot = 0.0
+    fn = fel - gamma_n * vn
+    if fn < 0.0:
+        fn = 0.0
+    ftx, fty, ftz, hx, hy, hz = ct.tangential_spring(hist[k, 0], hist[k, 1], hist[k, 2], nx, ny, nz, vtx, vty, vtz,
+                                                     kt, gamma_t, prm[ct.P_MU] * fn, prm[ct.P_MU] <= 0.0, dt)
+    hist[k, 0] = hx
+    hist[k, 1] = hy
+    hist[k, 2] = hz
+    epot += 0.5 * kt * (hx * hx + hy * hy + hz * hz)
+    return fn * nx + ftx, fn * ny + fty, fn * nz + ftz, fn, epot, delta
+
+
+@njit(cache=True, inline="always")
+def _apply(force, torque, i, fx, fy, fz, rx, ry, rz, sign):
+    force[i, 0] += sign * fx
+    force[i, 1] += sign * fy
+    force[i, 2] += sign * fz
+    torque[i, 0] += sign * (ry * fz - rz * fy)
+    torque[i, 1] += sign * (rz * fx - rx * fz)
+    torque[i, 2] += sign * (rx * fy - ry * fx)
+
+
+@njit(cache=True)
+def polyhedron_forces(pos, vel, omega, radius, inner, mass, inv_mass, fixed, orientation, bv, nvert, bplanes, nplanes,
+                      loops, counts, wv, wn, wd, start, nbr, hist, lengths, periodic, prm, walls, wprm, whist, dt,
+                      force, torque, energy, stats, F, C, T, cap, ang):
+    """Contact forces and torques of every listed pair of polyhedra (half list) and of every free
+    polyhedron with every plane wall, at the current positions and orientations (world geometry
+    recomputed first). ``hist`` (pairs, 4): the tangential slip and the pair's last separating
+    face (:func:`separating_face`). stats: [pair contacts, wall contacts, largest mean depth / smaller
+    inscribed radius now, worst over the run]."""
+    force[:] = 0.0
+    torque[:] = 0.0
+    world_geometry(pos, orientation, bv, nvert, bplanes, nplanes, wv, wn, wd)
+    n = pos.shape[0]
+    epot = 0.0
+    pairs = 0
+    worst = 0.0
+    for i in range(n):
+        tol = 1e-12 * radius[i]
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            dx, dy, dz = ct.separation(pos, i, j, lengths, periodic)
+            rs = radius[i] + radius[j]
+            im = inv_mass[i] + inv_mass[j]
+            if dx * dx + dy * dy + dz * dz >= rs * rs or im == 0.0:
+                hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
+                continue
+            # j's image next to i
+            xjx = pos[i, 0] - dx
+            xjy = pos[i, 1] - dy
+            xjz = pos[i, 2] - dz
+            sx = xjx - pos[j, 0]
+            sy = xjy - pos[j, 1]
+            sz = xjz - pos[j, 2]
+            sep = separating_face(wv, nvert, wn, wd, nplanes, i, j, sx, sy, sz, int(hist[k, 3]))
+            if sep != 0:
+                hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
+                hist[k, 3] = sep
+                continue
+            hist[k, 3] = 0.0
+            vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = pair_overlap(wv, loops, counts, nplanes, wn, wd, i, j, sx,
+                                                                         sy, sz, tol, F, C, T, cap, ang)
+            if vol <= 0.0:
+                hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
+                continue
+            nx, ny, nz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, dx, dy, dz)
+            rix = cx - pos[i, 0]
+            riy = cy - pos[i, 1]
+            riz = cz - pos[i, 2]
+            rjx = cx - xjx
+            rjy = cy - xjy
+            rjz = cz - xjz
+            fx, fy, fz, fn, ep, delta = volume_force(prm, vol, area, nx, ny, nz, rix, riy, riz, rjx, rjy, rjz,
+                                                     vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1],
+                                                     omega[i, 2], vel[j, 0], vel[j, 1], vel[j, 2], omega[j, 0],
+                                                     omega[j, 1], omega[j, 2], 1.0 / im, hist, k, dt)
+            epot += ep
+            _apply(force, torque, i, fx, fy, fz, rix, riy, riz, 1.0)
+            _apply(force, torque, j, fx, fy, fz, rjx, rjy, rjz, -1.0)
+            pairs += 1
+            r = delta / min(inner[i], inner[j])
+            if r > worst:
+                worst = r
+    nw = walls.shape[0]
+    wall_contacts = 0
+    for i in range(n):
+        if fixed[i]:
+            continue
+        tol = 1e-12 * radius[i]
+        for w in range(nw):
+            h = i * nw + w
+            nx = walls[w, 4]
+            ny = walls[w, 5]
+            nz = walls[w, 6]
+            d = nx * walls[w, 1] + ny * walls[w, 2] + nz * walls[w, 3]
+            lowest = radius[i]
+            if nx * pos[i, 0] + ny * pos[i, 1] + nz * pos[i, 2] - d < radius[i]:
+                for m in range(nvert[i]):
+                    lowest = min(lowest, nx * wv[i, m, 0] + ny * wv[i, m, 1] + nz * wv[i, m, 2] - d)
+            if lowest >= 0.0:  # every corner on the grains' side: no overlap
+                whist[h, 0] = whist[h, 1] = whist[h, 2] = 0.0
+                continue
+            vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = plane_overlap(wv, loops, counts, nplanes, i, nx, ny, nz,
+                                                                          d, tol, F, C, T, cap, ang)
+            if vol <= 0.0:
+                whist[h, 0] = whist[h, 1] = whist[h, 2] = 0.0
+                continue
+            mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, nx, ny, nz)
+            rix = cx - pos[i, 0]
+            riy = cy - pos[i, 1]
+            riz = cz - pos[i, 2]
+            fx, fy, fz, fn, ep, delta = volume_force(wprm[w], vol, area, mx, my, mz, rix, riy, riz, 0.0, 0.0, 0.0,
+                                                     vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1],
+                                                     omega[i, 2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, mass[i], whist, h, dt)
+            epot += ep
+            _apply(force, torque, i, fx, fy, fz, rix, riy, riz, 1.0)
+            wall_contacts += 1
+            r = delta / inner[i]
+            if r > worst:
+                worst = r
+    energy[0] = epot
+    stats[0] = pairs
+    stats[1] = wall_contacts
+    stats[2] = worst
+    if worst > stats[3]:
+        stats[3] = worst

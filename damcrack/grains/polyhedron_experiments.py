@@ -1,0 +1,242 @@
+"""Canned DEM experiments of 3D convex polyhedra (:mod:`damcrack.grains.polyhedron_contacts`) with
+independent or analytical answers, for the ``dem.polyhedron_contacts`` validation case and the
+tests: the overlap geometry against qhull, face-on impacts on a wall, a block on an incline
+(sliding, sticking, tipping), the momenta of an isolated cluster and the torque-free rotation of
+an asymmetric block against Euler's equations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import contacts as ct
+from . import polyhedron_contacts as hc
+from .dem import DEM
+from .experiments import GLASS, _contact_duration
+from .particles import Particles
+
+
+def box_vertices(a: float, b: float, c: float) -> np.ndarray:
+    """The 8 corners of an a x b x c box centred at the origin."""
+    return np.array([[x, y, z] for x in (-a / 2, a / 2) for y in (-b / 2, b / 2) for z in (-c / 2, c / 2)])
+
+
+def _overlap_of(p: Particles, i: int = 0, j: int = 1):
+    """The overlap of polyhedra i and j of ``p`` as the DEM computes it: (V, centroid, S_A, S_B,
+    the geometry)."""
+    geo = hc.Geometry(p)
+    geo.update(p.position, p.orientation)
+    return (*geo.pair(i, j), geo)
+
+
+def overlap_against_qhull(pairs: int = 200, points: int = 12, seed: int = 1) -> dict:
+    """Overlap of random convex polyhedra (hulls of ``points`` normal points, random orientations,
+    centres 0.8 sigma apart per axis) against qhull's intersection of the two sets of half-spaces
+    (scipy's HalfspaceIntersection, from the Chebyshev centre found by linear programming, and the
+    ConvexHull of its corners): the largest relative volume error, the largest centroid error /
+    circumradius, the closure |S_A + S_B| / |S_A|, and the pairs found overlapping and empty (an
+    empty pair must give V = 0)."""
+    from scipy.optimize import linprog
+    from scipy.spatial import ConvexHull, HalfspaceIntersection
+
+    rng = np.random.default_rng(seed)
+    worst_v = worst_c = worst_s = 0.0
+    overlapping = empty = wrong_empty = 0
+    for _ in range(pairs):
+        pts = [rng.normal(size=(points, 3)) for _ in range(2)]
+        q = rng.normal(size=(2, 4))
+        p = Particles.polyhedra(np.array([np.zeros(3), 0.8 * rng.normal(size=3)]), pts, 1000.0, orientation=q)
+        vol, cen, sa, sb, d = _overlap_of(p)
+        hs = np.vstack([np.column_stack([d.normals[k, : p.n_planes[k]], -d.offsets[k, : p.n_planes[k]]])
+                        for k in range(2)])
+        a, b = hs[:, :3], -hs[:, 3]
+        res = linprog(np.r_[0.0, 0.0, 0.0, -1.0], A_ub=np.column_stack([a, np.linalg.norm(a, axis=1)]), b_ub=b,
+                      bounds=[(None, None)] * 3 + [(0, None)])
+        if res.x is None or res.x[3] <= 1e-9:
+            empty += 1
+            wrong_empty += int(vol > 0.0)
+            continue
+        corners = HalfspaceIntersection(hs, res.x[:3]).intersections
+        hull = ConvexHull(corners)
+        mid = corners.mean(axis=0)
+        tet = corners[hull.simplices] - mid
+        v6 = np.abs(np.einsum("fi,fi->f", tet[:, 0], np.cross(tet[:, 1], tet[:, 2])))
+        ref_c = mid + (v6[:, None] * tet.sum(axis=1) / 4.0).sum(axis=0) / v6.sum()
+        overlapping += 1
+        worst_v = max(worst_v, abs(vol - hull.volume) / hull.volume)
+        worst_c = max(worst_c, float(np.linalg.norm(cen - ref_c)) / float(p.radius.min()))
+        worst_s = max(worst_s, float(np.linalg.norm(sa + sb) / np.linalg.norm(sa)))
+    return {"volume_error": worst_v, "centroid_error": worst_c, "closure": worst_s, "overlapping": overlapping,
+            "empty": empty, "wrong_empty": wrong_empty}
+
+
+def offset_cubes(offset=(0.3, 0.2, 0.1), side: float = 1.0e-3) -> dict:
+    """Two aligned cubes of ``side``, the second shifted by ``offset`` sides: the overlap is the
+    box (1 - o_x)(1 - o_y)(1 - o_z) side^3; A's faces inside B are its three lower faces, so
+    S_A = -side^2 ((1 - o_y)(1 - o_z), (1 - o_x)(1 - o_z), (1 - o_x)(1 - o_y)): the normal is that
+    vector's direction and A_c its length. Returns computed and closed-form values."""
+    o = np.asarray(offset, float)
+    p = Particles.polyhedra(np.array([o * side, np.zeros(3)]), box_vertices(side, side, side), 2500.0)
+    vol, cen, sa, sb, _ = _overlap_of(p)
+    keep = 1.0 - o
+    ref_s = side**2 * np.array([keep[1] * keep[2], keep[0] * keep[2], keep[0] * keep[1]])
+    nx, ny, nz, area = hc._normal_area(vol, *sa, *sb, 1.0, 0.0, 0.0)
+    return {"volume": vol, "volume_ref": float(np.prod(keep)) * side**3,
+            "centroid": cen, "centroid_ref": o * side / 2,  # the box from o side - side/2 to side/2
+            "normal": np.array([nx, ny, nz]), "normal_ref": ref_s / np.linalg.norm(ref_s),
+            "area": area, "area_ref": float(np.linalg.norm(ref_s))}
+
+
+def cube_wall_impact(restitution: float, model: str = "linear", side: float = 1.0e-3, impact_velocity: float = 0.1,
+                     steps_per_contact: int = 100, stiffness: float = 1.0e4) -> dict:
+    """A cube falling flat onto a plane wall at ``impact_velocity`` (no gravity): restitution,
+    contact duration, and the undamped duration pi sqrt(m / k) with k = k_n (linear) or k_v side^2
+    (overlap-volume: F = k_v side^2 delta on a face)."""
+    p = Particles.polyhedra([[0.0, 0.0, side / 2 + 0.37 * impact_velocity * 1e-6]], box_vertices(side, side, side),
+                            GLASS["density"])
+    p.velocity[0] = (0.0, 0.0, -impact_velocity)
+    mat = ct.ContactMaterial(model=model, normal_stiffness=stiffness, restitution=restitution, friction=0.5,
+                             normal_damping=0.0)
+    dem = DEM(p, mat, walls=[ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0))])
+    k = stiffness if model == "linear" else stiffness * side**2
+    m = float(dem.mass[0])
+    dem.dt = math.pi * math.sqrt(m / k) / steps_per_contact
+    duration = _contact_duration(dem, lambda: p.position[0, 2] - side / 2, 20 * steps_per_contact)
+    return {"restitution": float(p.velocity[0, 2] / impact_velocity), "duration": duration,
+            "undamped_duration": math.pi * math.sqrt(m / k), "spin": float(np.abs(p.omega[0]).max()),
+            "sideways": float(np.abs(p.velocity[0, :2]).max())}
+
+
+def block_on_incline(size=(1e-3, 1e-3, 1e-3), tilt_deg: float = 35.0, friction: float = 0.5, duration: float = 0.3,
+                     stiffness: float = 1.0e4, restitution: float = 0.3, g: float = 9.81) -> dict:
+    """A box (x along the slope, z its height) resting on a plane floor under gravity tilted by
+    ``tilt_deg`` about y, the tilt ramped up over the first quarter of the run (quasi-static
+    loading, as in the 2D polygon case): acceleration along the floor fitted over the last half,
+    final displacement, final tilt of the block's z axis from the floor normal [deg], its largest
+    tilt, and the largest pitch rate over the last half (the block rocks on its leading edge while
+    it slides, docs/dem.md). Rigid body: slides when tan(theta) > mu, at g (sin - mu cos); tips
+    when tan(theta) > x / z."""
+    a, b, c = size
+    p = Particles.polyhedra([[0.0, 0.0, c / 2]], box_vertices(a, b, c), GLASS["density"])
+    t = math.radians(tilt_deg)
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    dem = DEM(p, mat, walls=[ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0))], gravity=(0.0, 0.0, -g))
+    # the body's z axis in the world (the principal frame may order the axes differently)
+    body_z = np.argmax(np.abs(p.rotation_matrices()[0].T @ np.array([0.0, 0.0, 1.0])))
+    record = []
+    ramp = 0.25 * duration
+
+    def sample(d):
+        axis = p.rotation_matrices()[0][:, body_z]
+        record.append((d.time, p.position[0, 0], p.velocity[0, 0], math.degrees(math.acos(min(1.0, abs(axis[2])))),
+                       p.omega[0, 1]))
+        tilt = t * min(1.0, d.time / ramp)
+        d.gravity[:] = (g * math.sin(tilt), 0.0, -g * math.cos(tilt))
+        return False
+
+    dem.run(duration, chunk=max(1, int(duration / dem.dt / 400)), callback=sample)
+    r = np.array(record)
+    late = r[:, 0] > 0.5 * duration
+    accel = float(np.polyfit(r[late, 0], r[late, 2], 1)[0])
+    return {"acceleration": accel, "displacement": float(r[-1, 1]), "final_tilt_deg": float(r[-1, 3]),
+            "largest_tilt_deg": float(r[:, 3].max()), "pitch_rate": float(np.abs(r[late, 4]).max()),
+            "steps": dem.steps}
+
+
+def polyhedron_cluster(count: int = 27, restitution: float = 0.5, friction: float = 0.5, points: int = 10,
+                       size: float = 1.0e-3, speed: float = 0.1, duration: float = 0.05, seed: int = 3,
+                       stiffness: float = 1.0e4, dt_fraction: float | None = None) -> dict:
+    """Irregular convex polyhedra (hulls of ``points`` random points on a sphere of diameter
+    ``size``) on a cubic lattice 1.05 sizes apart with random velocities and spins, no walls: an
+    isolated system, whose momentum and angular momentum (sum of m x v + L) the pairwise forces,
+    equal and opposite through one point, conserve exactly. The grains converge on the middle
+    (speed ``speed`` from a lattice spacing away) with a random part, so they meet many times.
+    Returns the largest relative changes of the momenta over the samples (every 50 steps), the
+    energy change (kinetic + elastic) at the end and its largest, and the most and mean pair
+    contacts at the samples."""
+    rng = np.random.default_rng(seed)
+    side = int(math.ceil(count ** (1.0 / 3.0)))
+    pts = []
+    for _ in range(count):
+        u = rng.normal(size=(points, 3))
+        pts.append(0.5 * size * u / np.linalg.norm(u, axis=1, keepdims=True))
+    ijk = np.array([(i % side, (i // side) % side, i // side**2) for i in range(count)], float)
+    q = rng.normal(size=(count, 4))
+    # the hulls' centroids on the lattice: no initial overlap (circumradius <= size / 2)
+    p = Particles.polyhedra(ijk * 1.05 * size, pts, GLASS["density"], orientation=q)
+    # converging on the middle (so the grains meet many times) plus a random part
+    inward = p.position.mean(axis=0) - p.position
+    p.velocity[:] = speed * inward / (1.05 * size) + rng.normal(0.0, 0.5 * speed, (count, 3))
+    p.omega[:] = rng.normal(0.0, speed / size, (count, 3))
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    dem = DEM(p, mat)
+    if dt_fraction is not None:
+        dem.dt = dt_fraction * dem.contact_time
+    m = dem.mass
+
+    def momenta():
+        lin = (m[:, None] * p.velocity).sum(0)
+        ang = np.cross(p.position, m[:, None] * p.velocity).sum(0) + dem.angular_momentum.sum(0)
+        s_lin = float((m * np.linalg.norm(p.velocity, axis=1)).sum())
+        s_ang = float((m * np.linalg.norm(p.position, axis=1) * np.linalg.norm(p.velocity, axis=1)).sum()
+                      + np.linalg.norm(dem.angular_momentum, axis=1).sum())
+        return lin, ang, s_lin, s_ang
+
+    lin0, ang0, s_lin, s_ang = momenta()
+    e0 = dem.kinetic_energy() + dem.energy[0]
+    worst = {"lin": 0.0, "ang": 0.0, "energy": 0.0, "contacts": 0, "contact_samples": 0}
+
+    def check(d):
+        lin, ang, _, _ = momenta()
+        worst["lin"] = max(worst["lin"], float(np.linalg.norm(lin - lin0)) / s_lin)
+        worst["ang"] = max(worst["ang"], float(np.linalg.norm(ang - ang0)) / s_ang)
+        worst["energy"] = max(worst["energy"], abs(d.kinetic_energy() + d.energy[0] - e0) / e0)
+        worst["contacts"] = max(worst["contacts"], int(d.stats_arr[0]))
+        worst["contact_samples"] += int(d.stats_arr[0])
+        return False
+
+    dem.run(duration, chunk=50, callback=check)
+    return {"momentum_change": worst["lin"], "angular_momentum_change": worst["ang"],
+            "energy_change": float((dem.kinetic_energy() + dem.energy[0] - e0) / e0),
+            "largest_energy_change": worst["energy"], "most_contacts": worst["contacts"],
+            "mean_contacts": worst["contact_samples"] / max(1, dem.steps // 50), "steps": dem.steps,
+            "worst_overlap": float(dem.stats_arr[3])}
+
+
+def free_rotation(dt: float = 5.0e-6, duration: float = 0.2, size=(3e-3, 2e-3, 1e-3), omega=(1.0, 100.0, 1.0)) -> dict:
+    """A torque-free a x b x c box spun mostly about its intermediate axis (the unstable one: it
+    flips), against Euler's equations I_1 w1' = (I_2 - I_3) w2 w3 (and cyclic) in the body frame,
+    integrated by scipy's DOP853 at rtol 1e-12: the largest body-frame |w - w_ref| / |w0| over 100
+    samples, the largest relative kinetic-energy error, and the change of the world angular
+    momentum."""
+    from scipy.integrate import solve_ivp
+
+    p = Particles.polyhedra([[0.0, 0.0, 0.0]], box_vertices(*size), GLASS["density"])
+    p.omega[0] = omega
+    dem = DEM(p, ct.ContactMaterial(model="linear", normal_stiffness=1.0e4), dt=dt)
+    moments = p.principal_inertia()[0]
+    rot0 = p.rotation_matrices()[0]
+    w0 = rot0.T @ p.omega[0]
+
+    def euler(_, w):
+        i1, i2, i3 = moments
+        return [(i2 - i3) * w[1] * w[2] / i1, (i3 - i1) * w[2] * w[0] / i2, (i1 - i2) * w[0] * w[1] / i3]
+
+    samples = 100
+    per = max(1, int(round(duration / dt / samples)))
+    times = dt * per * np.arange(1, samples + 1)
+    ref = solve_ivp(euler, (0.0, times[-1]), w0, method="DOP853", rtol=1e-12, atol=1e-12 * float(np.abs(w0).max()),
+                    t_eval=times)
+    l0 = dem.angular_momentum[0].copy()
+    e0 = dem.kinetic_energy()
+    err = energy = 0.0
+    for k in range(samples):
+        dem.advance(per)
+        wb = p.rotation_matrices()[0].T @ p.omega[0]
+        err = max(err, float(np.linalg.norm(wb - ref.y[:, k]) / np.linalg.norm(w0)))
+        energy = max(energy, abs(dem.kinetic_energy() / e0 - 1.0))
+    flips = int(np.sum(np.diff(np.sign(ref.y[1])) != 0))
+    return {"omega_error": err, "energy_error": energy,
+            "angular_momentum_change": float(np.linalg.norm(dem.angular_momentum[0] - l0) / np.linalg.norm(l0)),
+            "flips": flips, "steps": dem.steps}
