@@ -575,6 +575,20 @@ def _cmd_grains_pack(args) -> int:
         else:
             unit = np.pi / 6 * args.diameter_m**3 if ndim == 3 else np.pi / 4 * args.diameter_m**2
             d = np.full(max(1, int(round(volume / unit))), args.diameter_m)
+        if args.shape != "sphere":
+            if ndim != 3:
+                raise InputError("--shape", f"{args.shape} in a 2D box", "3 box lengths for polyhedra")
+            if grad is None:  # as many grains of equal volume as the spheres would be
+                d = np.full(max(1, int(round(volume / (np.pi / 6 * args.diameter_m**3)))), args.diameter_m)
+            res = pk.polyhedron_deposition(args.shape, d, None, box[:2], friction=args.friction, rng=rng,
+                                           progress=not args.quiet)
+            sm = pk.write_polyhedron_packing(args.out, res)
+            if not args.quiet:
+                print(f"deposition: {sm['count']} {args.shape} grains, bulk porosity {sm['porosity']:.4f} (solid "
+                      f"fraction {sm['solid_fraction']:.4f}, from {sm['bulk_slab_m'][0] * 1e3:.3g} to "
+                      f"{sm['bulk_slab_m'][1] * 1e3:.3g} mm), settled {sm['settled']} after {sm['time']:.3g} s")
+                print("wrote " + ", ".join(sm["files"].values()))
+            return 0
         pack, _ = pk.gravity_deposition(0.5 * d, box[: ndim - 1], ndim=ndim, friction=args.friction, rng=rng,
                                         progress=not args.quiet)
     elif args.kind == "lattice":
@@ -708,6 +722,9 @@ def build_parser() -> argparse.ArgumentParser:
     grp.add_argument("--gradation", help="CSV sieve analysis (size_mm|sieve, percent_passing) or builtin:NAME.csv")
     grp.add_argument("--d-min-m", type=float, help="smallest grain drawn from the gradation")
     grp.add_argument("--friction", type=float, default=0.0, help="deposition: contact friction")
+    grp.add_argument("--shape", choices=("sphere",) + ("cube", "tetrahedron", "octahedron", "irregular"),
+                     default="sphere", help="deposition: the grains' shape; polyhedra (3D) have --diameter-m (or the "
+                     "gradation's sizes) as their equivalent diameter; irregular: hulls of 12 random points")
     grp.add_argument("--lattice", choices=["sc", "bcc", "fcc", "square", "hex"], default="fcc")
     grp.add_argument("--cells", type=int, nargs="+", default=[4, 4, 4])
     grp.add_argument("--base-diameter-m", type=float, default=0.4e-3)

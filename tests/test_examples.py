@@ -68,3 +68,6 @@ def test_grains_example_runs(path, tmp_path):
     if "drag_balance_relative_error" in sm:  # particles + walls carry the driving force at steady state
         assert sm["stopped_by"] == "steady"
         assert sm["drag_balance_relative_error"] < 1e-4
+    if path.stem == "grains_polyhedra_settling":  # the three grains land and come to rest on the floor
+        assert np.abs(np.array(sm["particle_velocity_m_per_s"])).max() < 1e-6
+        assert sm["dem"]["worst_overlap_over_radius"] < 0.05

@@ -154,3 +154,44 @@ def test_tilted_cube_on_an_edge_lands_and_settles_flat():
     up = np.abs(rot.T @ np.array([0.0, 0.0, 1.0])).max()  # one body axis vertical
     assert up == pytest.approx(1.0, abs=1e-6)
     assert p.position[0, 2] == pytest.approx(SIDE / 2, rel=1e-4)
+
+
+def test_cli_pours_polyhedra(tmp_path):
+    import json
+
+    from damcrack.cli import main
+
+    out = tmp_path / "pour"
+    assert main(["grains", "pack", "deposition", "--shape", "tetrahedron", "--box-m", "0.005", "0.005", "0.0012",
+                 "--friction", "0.5", "--out", str(out), "--quiet"]) == 0
+    sm = json.loads((out / "packing.json").read_text())
+    count = round(0.005 * 0.005 * 0.0012 * 0.6 / (math.pi / 6 * 1e-9))  # --porosity 0.4 of the box
+    assert sm["shape"] == "tetrahedron" and sm["count"] == count and sm["settled"]
+    assert 0.3 < sm["porosity"] < 0.8 and sm["worst_overlap"] < 0.05
+    for name in ("grains.vtu", "grains.csv", "porosity_profile.csv", "porosity_profile.png"):
+        assert (out / name).stat().st_size > 0
+    import meshio
+
+    mesh = meshio.read(out / "grains.vtu")
+    assert mesh.cells_dict["triangle"].shape[0] == count * 4  # four triangular faces per grain
+
+
+def test_cli_shapes_match_the_packing_module():
+    from damcrack.cli import build_parser
+    from damcrack.grains.packing import POLYHEDRON_SHAPES
+
+    pack = build_parser()._subparsers._group_actions[0].choices["grains"]
+    action = next(a for a in pack._subparsers._group_actions[0].choices["pack"]._actions if a.dest == "shape")
+    assert tuple(action.choices) == ("sphere",) + POLYHEDRON_SHAPES
+
+
+def test_polyhedron_grain_has_the_equivalent_volume():
+    from scipy.spatial import ConvexHull
+
+    from damcrack.grains.packing import POLYHEDRON_SHAPES, polyhedron_grain
+
+    for shape in POLYHEDRON_SHAPES:
+        v = polyhedron_grain(shape, 1e-3, rng=3)
+        assert ConvexHull(v).volume == pytest.approx(math.pi / 6 * 1e-9, rel=1e-12)
+    with pytest.raises(InputError):
+        polyhedron_grain("sphere", 1e-3)

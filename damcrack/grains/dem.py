@@ -530,6 +530,7 @@ class DEM:
         self.moments = p.principal_inertia()
         self.angular_momentum = np.einsum("nij,nj->ni", p.world_inertia(), p.omega)
         self.angular_momentum[p.fixed] = 0.0
+        self._omega_out = p.omega.copy()  # omega as the last advance left it (see advance)
 
     def _rebuild(self):
         p = self.particles
@@ -584,6 +585,7 @@ class DEM:
             p = self.particles
             self.angular_momentum = np.einsum("nij,nj->ni", p.world_inertia(), p.omega)
             self.angular_momentum[p.fixed] = 0.0
+            self._omega_out = p.omega.copy()
         self._rebuild()
         self._refresh_forces()
 
@@ -619,6 +621,7 @@ class DEM:
             self.angular_momentum = (np.array(data["angular_momentum"], float) if "angular_momentum" in data else
                                      np.einsum("nij,nj->ni", p.world_inertia(), p.omega))
             self.angular_momentum[p.fixed] = 0.0
+            self._omega_out = p.omega.copy()
 
     def min_gap(self) -> float:
         """Smallest surface gap between particles, or to a wall [m] (a skin if none is listed)."""
@@ -639,6 +642,14 @@ class DEM:
         low[disk] = p.position[disk, axis] - p.radius[disk]
         high[disk] = p.position[disk, axis] + p.radius[disk]
         return low, high
+
+    def polyhedron_extent(self, axis: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest world coordinate of each polyhedron's corners along ``axis``, at the
+        state of the last force evaluation (the end of the last step)."""
+        g = self.geometry
+        valid = np.arange(g.vertices.shape[1])[None, :] < g.n_vertices[:, None]
+        c = g.vertices[:, :, axis]
+        return np.where(valid, c, np.inf).min(axis=1), np.where(valid, c, -np.inf).max(axis=1)
 
     def estimate_contact_time(self, impact_velocity: float | None = None) -> float:
         """Duration of the stiffest binary contact: the smallest particle pair (m* = m/2) and a
@@ -693,6 +704,11 @@ class DEM:
         if nsteps <= 0:
             return
         if self.polyhedra:
+            # the fluid step (or a caller) may have set omega since the last call: L = I_w omega
+            # for those rows (the others keep their exact L)
+            changed = np.flatnonzero(np.any(p.omega != self._omega_out, axis=1) & ~p.fixed)
+            if changed.size:
+                self.angular_momentum[changed] = np.einsum("nij,nj->ni", p.world_inertia(changed), p.omega[changed])
             g = self.geometry
             b = g.clip
             self.start, self.nbr, self.hist = _advance_polyhedra(
@@ -720,6 +736,8 @@ class DEM:
                 self.stats_arr)
         self.time += nsteps * dt
         self.steps += nsteps
+        if self.polyhedra:
+            self._omega_out = p.omega.copy()
         if self.polygons:
             p.orientation = z_quaternions(self.theta, n)
         if not np.isfinite(p.position).all() or self.stats_arr[3] > self.max_overlap:

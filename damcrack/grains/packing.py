@@ -444,6 +444,202 @@ def gravity_deposition(radius, lateral, ndim: int = 3, density: float = 2500.0, 
     return pack, info
 
 
+POLYHEDRON_SHAPES = ("cube", "tetrahedron", "octahedron", "irregular")
+
+
+def polyhedron_grain(shape: str, diameter: float, rng=None, points: int = 12) -> np.ndarray:
+    """Corners (V, 3) of one grain of ``shape`` (one of ``POLYHEDRON_SHAPES``) whose volume is the
+    sphere's of ``diameter`` (the equivalent diameter d_v): a cube, a regular tetrahedron or
+    octahedron, or an "irregular" grain, the convex hull of ``points`` points uniform on a sphere
+    (as the report's irregular grains and ``grains.irregular_bed``)."""
+    from scipy.spatial import ConvexHull
+
+    if shape == "cube":
+        v = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    elif shape == "tetrahedron":
+        v = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float)
+    elif shape == "octahedron":
+        v = np.vstack([np.eye(3), -np.eye(3)])
+    elif shape == "irregular":
+        if points < 4:
+            raise InputError("deposition.points", f"{points}", ">= 4 points per irregular grain")
+        v = np.random.default_rng(rng).normal(size=(points, 3))
+        v /= np.linalg.norm(v, axis=1, keepdims=True)
+    else:
+        raise InputError("deposition.shape", f"{shape!r}", ", ".join(POLYHEDRON_SHAPES))
+    volume = ConvexHull(v).volume
+    return v * (math.pi / 6 * diameter**3 / volume) ** (1.0 / 3.0)
+
+
+def polyhedron_deposition(shape: str, diameter, count: int | None, lateral, friction: float = 0.5,
+                          restitution: float = 0.3, density: float = 2500.0, gravity: float = 9.81,
+                          terminal_velocity: float = 0.1, stiffness: float | None = None, points: int = 12,
+                          rng=None, settle_ratio: float = 1e-6, max_time: float | None = None,
+                          progress: bool = False) -> dict:
+    """Pour ``count`` convex polyhedral grains (``polyhedron_grain``: equivalent diameter
+    ``diameter``, or one diameter per grain, e.g. drawn from a gradation curve, with ``count``
+    None; irregular grains each their own hull) onto a flat floor at z = 0 in a box
+    periodic in x and y (``lateral`` lengths) and let them settle by the polyhedron DEM
+    (:mod:`.polyhedron_contacts`, linear law on the mean depth, Coulomb ``friction`` on grains and
+    floor). As :func:`gravity_deposition`: the grains start at random orientations in a loose
+    column (their circumscribed spheres at a 30 % fraction) and fall through a still fluid (a
+    background drag with ``terminal_velocity``); settled when the kinetic energy per grain is
+    below ``settle_ratio`` m g d. The default stiffness keeps the mean depth under the pack's
+    weight near 0.2 % of d and at impact near 2 %.
+
+    Returns a dict: ``particles`` (the settled :class:`~damcrack.grains.particles.Particles`),
+    ``geometry`` (their contact geometry at the end), ``lengths`` (box, z the highest corner),
+    ``solid_fraction`` and ``porosity`` of the bulk (the slab from 2 d above the floor to 2 d
+    below the highest corner, or the pack's middle half if it is thinner than 8 d, by exact
+    clipping), and the run's figures."""
+    from .dem import DEM, DomainBox
+    from .particles import Particles
+
+    rng = np.random.default_rng(rng)
+    sizes = np.atleast_1d(np.asarray(diameter, float)).ravel()
+    count = int(sizes.size if count is None else count)
+    if count < 1:
+        raise InputError("deposition.count", f"{count}", ">= 1 grain")
+    if sizes.size == 1:
+        sizes = np.full(count, sizes[0])
+    if sizes.size != count:
+        raise InputError("deposition.diameter", f"{sizes.size} diameters for {count} grains", "one, or one per grain")
+    if not (np.isfinite(sizes).all() and (sizes > 0).all()):
+        raise InputError("deposition.diameter", f"{sizes.min()}", "> 0 m")
+    diameter = float(sizes.mean())
+    lateral = np.atleast_1d(np.asarray(lateral, float))
+    if lateral.size < 2 or (lateral[:2] <= 0).any():
+        raise InputError("deposition.lateral", f"{lateral}", "2 positive lengths [m]")
+    if not terminal_velocity > 0:
+        raise InputError("deposition.terminal_velocity", f"{terminal_velocity}", "> 0 m/s")
+    if shape == "irregular":
+        corners = [polyhedron_grain(shape, d, rng, points) for d in sizes]
+    elif np.all(sizes == sizes[0]):
+        corners = [polyhedron_grain(shape, diameter)] * count
+    else:
+        unit = polyhedron_grain(shape, 1.0)
+        corners = [unit * d for d in sizes]
+    from .particles import polyhedron_properties
+
+    props = [polyhedron_properties(v) for v in corners]
+    circum = np.array([pr["circumradius"] for pr in props])
+    area = float(lateral[0] * lateral[1])
+    column = 4.0 / 3.0 * math.pi * float((circum**3).sum()) / (0.3 * area)
+    lengths = np.array([lateral[0], lateral[1], max(column, 4 * circum.max())])
+    loose = random_packing(circum, lengths, periodic=(True, True, False), rng=rng, overlap_tolerance=1e-4)
+    order = np.argsort(loose.radius, kind="stable")  # random_packing sorts spatially: keep each hull with its sphere
+    radius_order = np.argsort(circum, kind="stable")
+    pos = np.empty((count, 3))
+    pos[radius_order] = loose.position[order]
+    q = rng.normal(size=(count, 4))
+    grains = Particles.polyhedra(pos, corners, density, orientation=q, properties=props)
+    # each hull's centroid was put at its sphere's centre (the hull lies within the circumradius)
+    mass = grains.mass
+    drag = gravity / terminal_velocity
+    if stiffness is None:
+        pressure = float(mass.sum()) * gravity / area
+        k_static = pressure * (math.pi / 4 * diameter**2) / (0.002 * float(sizes.min()))
+        k_impact = float(mass.min()) * terminal_velocity**2 / (0.02 * float(sizes.min())) ** 2
+        stiffness = max(k_static, k_impact)
+    material = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution,
+                                  friction=friction)
+    box = DomainBox((0.0, 0.0, 0.0), tuple(lengths), (True, True, False))
+    dem = DEM(grains, material, walls=[ct.Wall("plane", point=(0, 0, 0), normal=(0, 0, 1))], box=box,
+              gravity=(0.0, 0.0, -gravity), drag=drag)
+    fall = lengths[2] / terminal_velocity
+    max_time = max_time or 10 * fall
+    threshold = settle_ratio * float(mass.mean()) * gravity * diameter * count
+
+    def settled(d):
+        return d.time > 0.5 * fall and d.kinetic_energy() < threshold
+
+    chunk = max(50, int(0.02 * fall / dem.dt))
+    dem.run(max_time, chunk=chunk, callback=settled, progress=progress)
+    geo = dem.geometry
+    geo.update(grains.position, grains.orientation)
+    top = float(np.max([geo.vertices[i, : geo.n_vertices[i], 2].max() for i in range(count)]))
+    skip = min(2.0 * diameter, 0.25 * top)  # a thin pack keeps its middle half
+    lo, hi = skip, top - skip
+    info = {"steps": dem.steps, "time": dem.time, "dt": dem.dt, "kinetic_energy": dem.kinetic_energy(),
+            "settled": bool(dem.kinetic_energy() < threshold), "worst_overlap": dem.stats.worst_overlap,
+            "final_overlap": dem.stats.overlap, "stiffness": stiffness, "top": top}
+    below = geo.volumes_below([lo, hi])
+    solid = float(below[1] - below[0]) / (area * (hi - lo))
+    out_lengths = lengths.copy()
+    out_lengths[2] = top
+    info.update(particles=grains, geometry=geo, lengths=out_lengths, solid_fraction=solid, porosity=1.0 - solid,
+                shape=shape, diameter=diameter, count=count, friction=friction, bulk_slab=(lo, hi))
+    return info
+
+
+def polyhedron_porosity_profile(geometry, lengths, axis: int = 2, bins: int = 100):
+    """Slab porosity of polyhedra along ``axis`` (exact volumes between slab planes), over the
+    box ``[0, lengths]``: (slab centres, porosity)."""
+    edges = np.linspace(0.0, float(lengths[axis]), bins + 1)
+    below = geometry.volumes_below(edges, axis)
+    cross = float(np.prod([lengths[a] for a in range(3) if a != axis]))
+    solid = np.diff(below) / (cross * np.diff(edges))
+    return 0.5 * (edges[1:] + edges[:-1]), 1.0 - solid
+
+
+def write_polyhedron_packing(out, result: dict, bins: int = 100) -> dict:
+    """Write a poured polyhedron pack: ``grains.vtu`` (every face, fan-triangulated, with the
+    grain's index as cell data: ParaView draws the grains), ``grains.csv`` (centroid, quaternion
+    body -> world, equivalent diameter), ``porosity_profile.csv``/``.png`` and ``packing.json``.
+    Atomic writes."""
+    from pathlib import Path
+
+    import meshio
+
+    from ..io import save_figure, write_json, write_meshio, write_text
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    p, geo = result["particles"], result["geometry"]
+    pts, tris, owner = [], [], []
+    base = 0
+    for i in range(p.count):  # output only: one pass over the grains' faces
+        for f in range(int(p.n_planes[i])):
+            loop = geo.loops[i, f, : geo.counts[i, f]]
+            v = geo.vertices[i, loop]
+            pts.append(v)
+            m = len(loop)
+            tris.extend([(base, base + k, base + k + 1) for k in range(1, m - 1)])
+            owner.extend([i] * (m - 2))
+            base += m
+    mesh = meshio.Mesh(np.vstack(pts), [("triangle", np.array(tris))], cell_data={"grain": [np.array(owner, np.int32)]})
+    files = {"vtu": str(write_meshio(out / "grains.vtu", mesh))}
+    d_eq = (6.0 / math.pi * p.volume) ** (1.0 / 3.0)
+    lines = ["x_m,y_m,z_m,qw,qx,qy,qz,equivalent_diameter_m"]
+    lines += [",".join(f"{x:.9e}" for x in (*p.position[i], *p.orientation[i], d_eq[i])) for i in range(p.count)]
+    files["csv"] = str(write_text(out / "grains.csv", "\n".join(lines) + "\n"))
+    z, eps = polyhedron_porosity_profile(geo, result["lengths"], 2, bins)
+    prof = ["position_m,porosity"] + [f"{a:.9e},{b:.6f}" for a, b in zip(z, eps)]
+    files["profile_csv"] = str(write_text(out / "porosity_profile.csv", "\n".join(prof) + "\n"))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4, 5))
+    ax.plot(eps, z * 1e3, "-k", lw=1)
+    for zb in result["bulk_slab"]:
+        ax.axhline(zb * 1e3, color="0.6", lw=0.8, ls="--")
+    ax.set_xlabel("porosity (slab average)")
+    ax.set_ylabel("z [mm]")
+    ax.set_xlim(0, 1)
+    ax.set_title(f"{p.count} {result['shape']} grains, bulk porosity {result['porosity']:.3f}")
+    fig.tight_layout()
+    files["profile_png"] = str(save_figure(out / "porosity_profile.png", fig))
+    keys = ("shape", "count", "diameter", "friction", "porosity", "solid_fraction", "steps", "time", "dt",
+            "kinetic_energy", "settled", "worst_overlap", "final_overlap", "stiffness", "top")
+    summary = {k: result[k] for k in keys}
+    summary.update(box_m=[float(x) for x in result["lengths"]], bulk_slab_m=list(result["bulk_slab"]), files=files)
+    files["json"] = str(out / "packing.json")
+    write_json(out / "packing.json", summary)
+    return summary
+
+
 def bulk_porosity(packing: Packing, axis: int, skip_bottom: float, skip_top: float, bins: int = 200) -> float:
     """Mean porosity of a poured pack away from the floor and the free surface (``skip_*`` [m])."""
     z, eps = porosity_profile(packing, axis, bins)

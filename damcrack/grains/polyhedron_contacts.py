@@ -167,6 +167,13 @@ class Geometry:
                          b.counts, b.tags, b.cap, b.angle)
         return r[0], np.array(r[1:4]), np.array(r[4:7]), np.array(r[7:10])
 
+    def volumes_below(self, levels, axis: int = 2) -> np.ndarray:
+        """Solid volume of all bodies below each level along ``axis`` at the last update."""
+        b = self.clip
+        return volumes_below(self.vertices, self.loops, self.counts, self.n_planes,
+                             np.ascontiguousarray(levels, float), int(axis), self.scale, b.faces, b.counts, b.tags,
+                             b.cap, b.angle)
+
     def plane(self, i: int, normal, offset: float):
         """Part of polyhedron i in the half-space normal . x <= offset: as :meth:`pair`."""
         b = self.clip
@@ -651,3 +658,36 @@ def polyhedron_forces(pos, vel, omega, radius, inner, mass, inv_mass, fixed, ori
     stats[2] = worst
     if worst > stats[3]:
         stats[3] = worst
+
+
+@njit(cache=True)
+def volumes_below(wv, loops, counts, nplanes, levels, axis, scale, F, C, T, cap, ang):
+    """Solid volume of all polyhedra below each of ``levels`` along ``axis`` (exact: each body
+    clipped by the plane x_axis <= level), for porosity profiles and slab porosities."""
+    out = np.zeros(levels.shape[0])
+    n = wv.shape[0]
+    nx = 1.0 if axis == 0 else 0.0
+    ny = 1.0 if axis == 1 else 0.0
+    nz = 1.0 if axis == 2 else 0.0
+    for i in range(n):
+        lo = np.inf
+        hi = -np.inf
+        for f in range(nplanes[i]):
+            for k in range(counts[i, f]):
+                x = wv[i, loops[i, f, k], axis]
+                lo = min(lo, x)
+                hi = max(hi, x)
+        full = -1.0
+        for e in range(levels.shape[0]):
+            z = levels[e]
+            if z <= lo:
+                continue
+            if z >= hi:
+                if full < 0.0:
+                    full = plane_overlap(wv, loops, counts, nplanes, i, nx, ny, nz, hi + scale[i], 1e-12 * scale[i],
+                                         F, C, T, cap, ang)[0]
+                out[e] += full
+            else:
+                out[e] += plane_overlap(wv, loops, counts, nplanes, i, nx, ny, nz, z, 1e-12 * scale[i], F, C, T, cap,
+                                        ang)[0]
+    return out

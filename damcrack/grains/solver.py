@@ -296,10 +296,12 @@ class FlowSolver:
                 raise InputError("particles.shape", "ellipses and polygons are 2D shapes", "sphere or polyhedron in 3D")
             if self.ndim == 2 and (p.shape_id == POLYHEDRON).any():
                 raise InputError("particles.shape", "polyhedra are 3D shapes", "disk, ellipse or polygon in 2D")
-            if self._contacts is not None and not (self.ndim == 2 and np.all(flat | (p.shape_id == SPHERE))):
-                raise InputError("contacts", "DEM contacts with polyhedra, or disks mixed with 3D shapes",
-                                 "spheres/disks, or 2D convex polygons and ellipses (with or without disks) only; "
-                                 "ellipses with the mean-depth-potential law")
+            planar = self.ndim == 2 and np.all(flat | (p.shape_id == SPHERE))
+            solid = self.ndim == 3 and np.all(p.shape_id == POLYHEDRON)
+            if self._contacts is not None and not (planar or solid):
+                raise InputError("contacts", "DEM contacts with spheres mixed with polyhedra",
+                                 "spheres/disks, 2D convex polygons and ellipses (with or without disks; ellipses "
+                                 "with the mean-depth-potential law), or 3D convex polyhedra only")
         lo = np.asarray(g.origin)
         hi = lo + g.lengths
         for a in range(self.ndim):
@@ -1090,7 +1092,7 @@ class FlowSolver:
                 n_sub = max(1, int(math.ceil(dt / self.dem.dt - 1e-9)))
             self.dem.advance(n_sub, dt / n_sub, external_acceleration=acc, external_angular=ang)
             self.dem_substeps.append(n_sub)
-            if not self.dem.polygons:  # the polygon DEM turns them inside its sub-steps
+            if not (self.dem.polygons or self.dem.polyhedra):  # those DEMs turn them inside the sub-steps
                 p.orientation[idx] = quaternion_step(p.orientation[idx], p.omega[idx], dt)
             self._check_inside()
             return
@@ -1122,6 +1124,8 @@ class FlowSolver:
             if self.dem is not None and self.dem.polygons:
                 # a polygon resting on a side reaches it with its face, not its circumscribed circle
                 low, high = self.dem.polygon_extent(a)
+            elif self.dem is not None and self.dem.polyhedra:
+                low, high = self.dem.polyhedron_extent(a)
             else:
                 low, high = p.position[:, a] - p.radius, p.position[:, a] + p.radius
             out = (low < lo[a] - slack) | (high > hi[a] + slack)

@@ -796,3 +796,28 @@ def polyhedron_contacts():
                     "below 1e-6", bool(out["energy_error"] < 1e-6), "energy conservation of the free rotation "
                     "(NO_SQUISH splitting, Miller et al. 2002)", "second order: 4.4e-9 at half the step"))
     return rows
+
+
+@case("dem.polyhedron_packing", quick=False)
+def polyhedron_packing():
+    """Cubes poured by the polyhedron DEM (240 grains, friction 0.5 and 0.1, laterally periodic):
+    the bulk solid fraction against Baker & Kudrolli's random loose packing of cubes, and the
+    friction trend (less friction, denser)."""
+    name = "dem.polyhedron_packing"
+    rows = []
+    fractions = {}
+    for mu in (0.5, 0.1):
+        out = pk.polyhedron_deposition("cube", 1.0e-3, 240, (6.0e-3, 6.0e-3), friction=mu, rng=1)
+        fractions[mu] = out["solid_fraction"]
+        lo, hi = out["bulk_slab"]
+        rows.append(comparison_row(name, f"solid fraction of 240 poured cubes, friction {mu:g} (bulk, {lo * 1e3:.1f} to "
+                                         f"{hi * 1e3:.1f} mm)", out["solid_fraction"], 0.54, "-",
+                                   "Baker & Kudrolli (2010), Phys. Rev. E 82, 061304: plastic dice, random loose "
+                                   "packing 0.54 +- 0.01 (fluidized), densest random 0.67 (vibrated)",
+                                   f"settled {out['settled']} after {out['time']:.3g} s, {out['steps']} steps; worst "
+                                   f"mean depth {out['worst_overlap']:.1%} of an inscribed radius"))
+    rows.append(Row(name, "solid fraction at friction 0.1 minus at 0.5", fractions[0.1] - fractions[0.5], 0.0, "-",
+                    "above 0", bool(fractions[0.1] > fractions[0.5]),
+                    "friction loosens random packings (Baker & Kudrolli 2010: ceramic tetrahedra pack looser than "
+                    "plastic ones)", f"{fractions[0.1]:.4f} against {fractions[0.5]:.4f}"))
+    return rows
