@@ -717,13 +717,18 @@ def test_polyhedron_inputs():
     assert auto.constraint_mode == "exact"  # a fixed bed with implicit viscosity, as for spheres
     from damcrack.grains.contacts import ContactMaterial
 
+    # polyhedra take contacts (polyhedron_contacts); mixed with spheres they are refused
+    mixed = Particles.concatenate([Particles.polyhedra([[0.8e-3] * 3], cube, 2000.0),
+                                   Particles(np.array([[1.7e-3] * 3]), 0.3e-3, 2000.0, False)])
     with pytest.raises(InputError, match="contacts"):
-        FlowSolver(g3, fl, Particles.polyhedra([[1.2e-3] * 3], cube, 2000.0),
-                   contacts=ContactMaterial(model="linear", normal_stiffness=10.0))
+        FlowSolver(g3, fl, mixed, contacts=ContactMaterial(model="linear", normal_stiffness=10.0))
     from damcrack.grains.dem import DEM
 
     with pytest.raises(InputError, match="contacts"):  # the DEM alone, too
-        DEM(Particles.polyhedra([[1.2e-3] * 3], cube, 2000.0), ContactMaterial(model="linear", normal_stiffness=10.0))
+        DEM(mixed, ContactMaterial(model="linear", normal_stiffness=10.0))
+    with_contacts = FlowSolver(Grid((40, 40, 40), 1e-4), fl, Particles.polyhedra([[2e-3] * 3], cube, 2000.0),
+                               contacts=ContactMaterial(model="linear", normal_stiffness=10.0))
+    assert with_contacts.dem.polyhedra
 
 
 def test_custom_scenario_with_a_polyhedron(tmp_path):
