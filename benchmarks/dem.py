@@ -231,6 +231,77 @@ def run_polygons(count: int, steps: int, repeats: int) -> dict:
     return out
 
 
+def make_polyhedron_pack(count: int, shape: str = "cube", seed: int = 0):
+    """A pack of ``count`` polyhedral grains (equivalent diameter 1 mm) poured by
+    ``packing.polyhedron_deposition`` (friction 0.5) in a periodic box about 10 d wide, or, with
+    ``shape`` "sphere", the same count of spheres of the same volume poured by
+    ``gravity_deposition`` with the same linear law and friction. Cached. Returns the DEM ready
+    to step (velocities zeroed)."""
+    from damcrack.grains import contacts as ct
+    from damcrack.grains import packing as pk
+    from damcrack.grains.dem import DEM, DomainBox
+    from damcrack.grains.particles import Particles
+
+    side = max(6.0, (count / 6.0) ** 0.5) * DIAMETER
+    CACHE.mkdir(exist_ok=True)
+    path = CACHE / f"dem_{shape}_pour_{count}_{seed}.npz"
+    material = None
+    if shape == "sphere":
+        if path.exists():
+            z = np.load(path)
+            p = Particles(z["position"], z["radius"], DENSITY, False)
+            k = float(z["stiffness"])
+        else:
+            pack, info = pk.gravity_deposition(np.full(count, 0.5 * DIAMETER), (side, side), friction=FRICTION,
+                                               rough_floor=False, rng=seed)
+            p = Particles(pack.position, pack.radius, DENSITY, False)
+            k = info["stiffness"]
+            np.savez(path, position=p.position, radius=p.radius, stiffness=k)
+        material = ct.ContactMaterial(model="linear", normal_stiffness=k, restitution=0.3, friction=FRICTION)
+        top = float((p.position[:, 2] + p.radius).max())
+        dem = DEM(p, material, walls=[ct.Wall("plane", point=(0, 0, 0), normal=(0, 0, 1))],
+                  box=DomainBox((0, 0, 0), (side, side, 2 * top), (True, True, False)), gravity=(0, 0, -9.81),
+                  overlap_tolerance=1.0)
+    else:
+        if not path.exists():
+            res = pk.polyhedron_deposition(shape, DIAMETER, count, (side, side), friction=FRICTION, rng=seed)
+            q = res["particles"]
+            np.savez(path, position=q.position, orientation=q.orientation, stiffness=res["stiffness"])
+        z = np.load(path)
+        corners = pk.polyhedron_grain(shape, DIAMETER)
+        p = Particles.polyhedra(z["position"], corners, DENSITY)
+        p.orientation[:] = z["orientation"]
+        material = ct.ContactMaterial(model="linear", normal_stiffness=float(z["stiffness"]), restitution=0.3,
+                                      friction=FRICTION)
+        top = float(p.position[:, 2].max()) + DIAMETER
+        dem = DEM(p, material, walls=[ct.Wall("plane", point=(0, 0, 0), normal=(0, 0, 1))],
+                  box=DomainBox((0, 0, 0), (side, side, 2 * top), (True, True, False)), gravity=(0, 0, -9.81),
+                  overlap_tolerance=1.0)
+    return dem
+
+
+def run_polyhedra(count: int, steps: int, repeats: int, shape: str = "cube") -> dict:
+    """Grain-steps per second of a poured pack of polyhedra against spheres of the same volume
+    poured with the same law (in the same run): what the volume contact costs over the spheres'."""
+    out = {}
+    for kind in (shape, "sphere"):
+        per = []
+        for rep in range(repeats + 1):
+            dem = make_polyhedron_pack(count, kind)
+            t0 = time.perf_counter()
+            dem.advance(steps)
+            if rep:
+                per.append(time.perf_counter() - t0)
+        med = statistics.median(per)
+        out[kind] = {"seconds_median": med, "runs": per, "particle_steps_per_s": count * steps / med,
+                     "contacts": dem.stats.pair_contacts, "wall_contacts": dem.stats.wall_contacts,
+                     "dt": float(dem.dt)}
+    out["polyhedron_over_sphere_cost"] = out[shape]["seconds_median"] / out["sphere"]["seconds_median"]
+    out["polyhedron_over_sphere_cost_per_contact"] = (out["polyhedron_over_sphere_cost"] * out["sphere"]["contacts"]
+                                                      / max(out[shape]["contacts"], 1))
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", default="10000,100000")
@@ -240,6 +311,8 @@ def main():
     ap.add_argument("--quick", action="store_true", help="10,000 spheres, 200 steps, 1 repeat")
     ap.add_argument("--polygons", type=int, default=0,
                     help="also a settled 2D pile of this many irregular polygons against disks of the same areas")
+    ap.add_argument("--polyhedra", type=int, default=0,
+                    help="also a poured 3D pack of this many cubes against spheres of the same volume")
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     steps, repeats = args.steps, args.repeats
@@ -264,6 +337,9 @@ def main():
     if args.polygons:
         report["polygons_2d"] = {"grains": args.polygons, "steps": steps,
                                  **run_polygons(args.polygons, steps, repeats)}
+    if args.polyhedra:
+        report["polyhedra_3d"] = {"grains": args.polyhedra, "steps": steps,
+                                  **run_polyhedra(args.polyhedra, steps, repeats)}
     print(json.dumps(report, indent=1))
 
 

@@ -283,6 +283,8 @@ def _advance_polyhedra(nsteps, dt, pos, vel, omega, angmom, orientation, moments
     vpred = np.zeros_like(vel)
     wpred = np.zeros_like(omega)
     tq = np.zeros((n, 3))  # total torque of the last evaluation (contacts, external, drag)
+    out = np.zeros((nbr.shape[0], hc.OUT_WIDTH))  # the pairs' results (resized with the list)
+    wout = np.zeros((n, 3))
     lim = 0.25 * skin * skin
     for i in range(n):
         if not fixed[i]:
@@ -322,11 +324,12 @@ def _advance_polyhedra(nsteps, dt, pos, vel, omega, angmom, orientation, moments
             hist = ct.carry_history(start, nbr, hist, new_start, new_nbr, 4)
             start = new_start
             nbr = new_nbr
+            out = np.zeros((nbr.shape[0], hc.OUT_WIDTH))
             pos_ref[:, :] = pos
             stats[4] += 1
         hc.polyhedron_forces(pos, vpred, wpred, radius, inner, mass, inv_mass, fixed, orientation, bv, nvert, bplanes,
                              nplanes, loops, counts, wv, wn, wd, start, nbr, hist, box_len, periodic, prm, walls, wprm,
-                             whist, dt, force, torque, energy, stats, F, C, T, cap, ang)
+                             whist, dt, force, torque, energy, stats, F, C, T, cap, ang, out, wout)
         for i in range(n):
             if fixed[i]:
                 continue
@@ -574,7 +577,8 @@ class DEM:
                              p.fixed, p.orientation, g.body_vertices, g.n_vertices, p.planes, p.n_planes, g.loops,
                              g.counts, g.vertices, g.normals, g.offsets, self.start, self.nbr, self.hist, self.box_len,
                              self.periodic, self.prm, self.wall_array, self.wprm, self.whist, dt, self.force,
-                             self.torque, self.energy, self.stats_arr, b.faces, b.counts, b.tags, b.cap, b.angle)
+                             self.torque, self.energy, self.stats_arr, b.faces, b.counts, b.tags, b.cap, b.angle,
+                             np.zeros((self.nbr.size, hc.OUT_WIDTH)), np.zeros((p.count, 3)))
 
     def reset(self):
         """Rebuild the neighbour list and forces after the positions were replaced from outside

@@ -506,7 +506,7 @@ def polyhedron_deposition(shape: str, diameter, count: int | None, lateral, fric
         raise InputError("deposition.diameter", f"{sizes.size} diameters for {count} grains", "one, or one per grain")
     if not (np.isfinite(sizes).all() and (sizes > 0).all()):
         raise InputError("deposition.diameter", f"{sizes.min()}", "> 0 m")
-    diameter = float(sizes.mean())
+    diameter = float(sizes[0]) if np.all(sizes == sizes[0]) else float(sizes.mean())
     lateral = np.atleast_1d(np.asarray(lateral, float))
     if lateral.size < 2 or (lateral[:2] <= 0).any():
         raise InputError("deposition.lateral", f"{lateral}", "2 positive lengths [m]")

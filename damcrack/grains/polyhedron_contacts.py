@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import get_thread_id, njit, prange
 
 from . import contacts as ct
 
@@ -155,6 +155,7 @@ class Geometry:
 
     def update(self, position, orientation) -> None:
         """World vertices, normals and offsets at these positions and orientations."""
+        self.position = np.array(position, float)
         world_geometry(position, orientation, self.body_vertices, self.n_vertices, self.planes, self.n_planes,
                        self.vertices, self.normals, self.offsets)
 
@@ -162,84 +163,105 @@ class Geometry:
         """Overlap of polyhedron i with j (shifted by ``shift``) at the last update: (V, centroid
         (3,), S_A (3,), S_B (3,))."""
         b = self.clip
+        c = self.position[i]
         r = pair_overlap(self.vertices, self.loops, self.counts, self.n_planes, self.normals, self.offsets, i, j,
-                         float(shift[0]), float(shift[1]), float(shift[2]), 1e-12 * float(self.scale[i]), b.faces,
-                         b.counts, b.tags, b.cap, b.angle)
+                         float(shift[0]), float(shift[1]), float(shift[2]), float(c[0]), float(c[1]), float(c[2]),
+                         float(self.scale[i]), 1e-12 * float(self.scale[i]), b.faces[0], b.counts[0], b.tags[0],
+                         b.cap[0], b.angle[0])
         return r[0], np.array(r[1:4]), np.array(r[4:7]), np.array(r[7:10])
 
     def volumes_below(self, levels, axis: int = 2) -> np.ndarray:
         """Solid volume of all bodies below each level along ``axis`` at the last update."""
         b = self.clip
         return volumes_below(self.vertices, self.loops, self.counts, self.n_planes,
-                             np.ascontiguousarray(levels, float), int(axis), self.scale, b.faces, b.counts, b.tags,
-                             b.cap, b.angle)
+                             np.ascontiguousarray(levels, float), int(axis), self.scale, b.faces[0], b.counts[0],
+                             b.tags[0], b.cap[0], b.angle[0])
 
     def plane(self, i: int, normal, offset: float):
         """Part of polyhedron i in the half-space normal . x <= offset: as :meth:`pair`."""
         b = self.clip
         r = plane_overlap(self.vertices, self.loops, self.counts, self.n_planes, i, float(normal[0]),
-                          float(normal[1]), float(normal[2]), float(offset), 1e-12 * float(self.scale[i]), b.faces,
-                          b.counts, b.tags, b.cap, b.angle)
+                          float(normal[1]), float(normal[2]), float(offset), 1e-12 * float(self.scale[i]),
+                          b.faces[0], b.counts[0], b.tags[0], b.cap[0], b.angle[0])
         return r[0], np.array(r[1:4]), np.array(r[4:7]), np.array(r[7:10])
 
 
 class ClipBuffers:
     """Scratch arrays of the clipping (two face sets, ping-ponged, and the cap), sized for the
-    largest pair: faces <= F_A + F_B, a face's corners <= its own + F_B, a cap's <= the faces."""
+    largest pair: faces <= F_A + F_B, a face's corners <= its own + F_B, a cap's <= the faces;
+    one set per thread (the leading axis; ``threads`` default: Numba's thread count)."""
 
-    def __init__(self, max_faces: int, max_loop: int):
+    def __init__(self, max_faces: int, max_loop: int, threads: int | None = None):
+        import numba
+
+        t = int(threads or numba.config.NUMBA_NUM_THREADS)
         mf = 2 * max_faces + 1
         mv = max(max_loop + max_faces, mf) + 2
-        self.faces = np.zeros((2, mf, mv, 3))
-        self.counts = np.zeros((2, mf), np.int64)
-        self.tags = np.zeros((2, mf), np.int64)
-        self.cap = np.zeros((mv, 3))
-        self.angle = np.zeros(mv)
+        self.faces = np.zeros((t, 2, mf, mv, 3))
+        self.counts = np.zeros((t, 2, mf), np.int64)
+        self.tags = np.zeros((t, 2, mf), np.int64)
+        self.cap = np.zeros((t, mv, 3))
+        # the corners' signed distances to the clipping plane, one row per face, and the cap's
+        # sort keys in the last row
+        self.angle = np.zeros((t, mf + 1, mv))
 
 
 @njit(cache=True)
-def _clip_faces(F, C, T, src, nf, nx, ny, nz, d, tag, cap, ang, tol):
+def _clip_faces(F, C, T, src, nf, nx, ny, nz, d, tag, cap, S, tol):
     """Clip the face set ``src`` (nf faces) by the half-space n . x <= d into the other set; the
     cut is closed by a cap face (tag ``tag``) on the plane. Returns the new face count (0: the
-    overlap is empty). A plane that cuts nothing leaves the set as it is (no cap: a face lying in
-    the plane is not doubled)."""
+    overlap is empty; -1: the plane cuts nothing and the set stays in ``src`` as it is, with no
+    cap, so a face lying in the plane is not doubled). ``S`` (faces + 1, corners): scratch, the
+    corners' signed distances (computed once) and, in its last row, the cap's sort keys. A face
+    wholly inside is copied, one wholly outside dropped, and only the faces across the plane are
+    clipped."""
     dst = 1 - src
     cut = False
     inside = False
     for f in range(nf):
         for k in range(C[src, f]):
-            s = nx * F[src, f, k, 0] + ny * F[src, f, k, 1] + nz * F[src, f, k, 2] - d
-            if s > 0.0:
+            sk = nx * F[src, f, k, 0] + ny * F[src, f, k, 1] + nz * F[src, f, k, 2] - d
+            S[f, k] = sk
+            if sk > 0.0:
                 cut = True
             else:
                 inside = True
     if not inside:
         return 0
     if not cut:
-        # copy through (ping-pong must land in dst)
-        for f in range(nf):
-            m = C[src, f]
-            for k in range(m):
-                for a in range(3):
-                    F[dst, f, k, a] = F[src, f, k, a]
-            C[dst, f] = m
-            T[dst, f] = T[src, f]
-        return nf
+        return -1
     nout = 0
     ncap = 0
     for f in range(nf):
         m = C[src, f]
+        n_in = 0
+        for k in range(m):
+            if S[f, k] <= 0.0:
+                n_in += 1
+        if n_in == 0:
+            continue  # wholly outside: gone, and no cap corner from it
         k_out = 0
+        if n_in == m:  # wholly inside: copied (its corners on the plane are cap corners)
+            for k in range(m):
+                px = F[src, f, k, 0]
+                py = F[src, f, k, 1]
+                pz = F[src, f, k, 2]
+                F[dst, nout, k, 0] = px
+                F[dst, nout, k, 1] = py
+                F[dst, nout, k, 2] = pz
+                if S[f, k] == 0.0:
+                    ncap = _add_cap(cap, ncap, px, py, pz, tol)
+            C[dst, nout] = m
+            T[dst, nout] = T[src, f]
+            nout += 1
+            continue
         for k in range(m):
             k2 = k + 1 if k + 1 < m else 0
+            sp = S[f, k]
+            sq = S[f, k2]
             px = F[src, f, k, 0]
             py = F[src, f, k, 1]
             pz = F[src, f, k, 2]
-            qx = F[src, f, k2, 0]
-            qy = F[src, f, k2, 1]
-            qz = F[src, f, k2, 2]
-            sp = nx * px + ny * py + nz * pz - d
-            sq = nx * qx + ny * qy + nz * qz - d
             if sp <= 0.0:
                 F[dst, nout, k_out, 0] = px
                 F[dst, nout, k_out, 1] = py
@@ -248,6 +270,9 @@ def _clip_faces(F, C, T, src, nf, nx, ny, nz, d, tag, cap, ang, tol):
                 if sp == 0.0:
                     ncap = _add_cap(cap, ncap, px, py, pz, tol)
             if (sp < 0.0 and sq > 0.0) or (sp > 0.0 and sq < 0.0):
+                qx = F[src, f, k2, 0]
+                qy = F[src, f, k2, 1]
+                qz = F[src, f, k2, 2]
                 # from the inside end, so the two faces sharing the edge get the same bits
                 if sp < 0.0:
                     t = sp / (sp - sq)
@@ -270,6 +295,7 @@ def _clip_faces(F, C, T, src, nf, nx, ny, nz, d, tag, cap, ang, tol):
             nout += 1
     if ncap >= 3:
         # order the cap counter-clockwise about n (outward for the half-space)
+        last = S.shape[0] - 1
         mx = my = mz = 0.0
         for k in range(ncap):
             mx += cap[k, 0]
@@ -294,20 +320,25 @@ def _clip_faces(F, C, T, src, nf, nx, ny, nz, d, tag, cap, ang, tol):
             rx = cap[k, 0] - mx
             ry = cap[k, 1] - my
             rz = cap[k, 2] - mz
-            ang[k] = math.atan2(rx * wx + ry * wy + rz * wz, rx * ux + ry * uy + rz * uz)
+            a = rx * ux + ry * uy + rz * uz
+            b = rx * wx + ry * wy + rz * wz
+            # a pseudo-angle, increasing with the angle atan2(b, a) over (-pi, pi]: the same order
+            # without the trigonometry
+            r = abs(a) + abs(b)
+            S[last, k] = 0.0 if r == 0.0 else (1.0 - a / r if b >= 0.0 else a / r - 1.0)
         for k in range(1, ncap):  # insertion sort: a handful of corners
-            a = ang[k]
+            a = S[last, k]
             x = cap[k, 0]
             y = cap[k, 1]
             z = cap[k, 2]
             j = k - 1
-            while j >= 0 and ang[j] > a:
-                ang[j + 1] = ang[j]
+            while j >= 0 and S[last, j] > a:
+                S[last, j + 1] = S[last, j]
                 cap[j + 1, 0] = cap[j, 0]
                 cap[j + 1, 1] = cap[j, 1]
                 cap[j + 1, 2] = cap[j, 2]
                 j -= 1
-            ang[j + 1] = a
+            S[last, j + 1] = a
             cap[j + 1, 0] = x
             cap[j + 1, 1] = y
             cap[j + 1, 2] = z
@@ -420,9 +451,10 @@ def _measure(F, C, T, src, nf):
 
 
 @njit(cache=True)
-def pair_overlap(wv, loops, counts, nplanes, wn, wd, i, j, sx, sy, sz, tol, F, C, T, cap, ang):
-    """Overlap of polyhedron i with polyhedron j's image shifted by (sx, sy, sz): i's faces
-    clipped by j's planes. Returns (V, c (3), S_A (3), S_B (3)) as :func:`_measure`."""
+def pair_overlap(wv, loops, counts, nplanes, wn, wd, i, j, sx, sy, sz, cx, cy, cz, reach, tol, F, C, T, cap, ang):
+    """Overlap of polyhedron i (centroid (cx, cy, cz), circumradius ``reach``) with polyhedron
+    j's image shifted by (sx, sy, sz): i's faces clipped by j's planes (those that can cut it).
+    Returns (V, c (3), S_A (3), S_B (3)) as :func:`_measure`."""
     nf = nplanes[i]
     _load_faces(F, C, T, wv, loops, counts, i, nf)
     src = 0
@@ -430,10 +462,17 @@ def pair_overlap(wv, loops, counts, nplanes, wn, wd, i, j, sx, sy, sz, tol, F, C
         nx = wn[j, f, 0]
         ny = wn[j, f, 1]
         nz = wn[j, f, 2]
-        nf = _clip_faces(F, C, T, src, nf, nx, ny, nz, wd[j, f] + nx * sx + ny * sy + nz * sz, -1, cap, ang, tol)
-        if nf == 0:
+        d = wd[j, f] + nx * sx + ny * sy + nz * sz
+        # i's corners lie within its circumradius ``reach`` of its centroid (cx, cy, cz): a plane
+        # with that ball inside its half-space cuts nothing
+        if nx * cx + ny * cy + nz * cz + reach <= d:
+            continue
+        got = _clip_faces(F, C, T, src, nf, nx, ny, nz, d, -1, cap, ang, tol)
+        if got == 0:
             return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        src = 1 - src
+        if got > 0:
+            nf = got
+            src = 1 - src
     return _measure(F, C, T, src, nf)
 
 
@@ -443,10 +482,12 @@ def plane_overlap(wv, loops, counts, nplanes, i, nx, ny, nz, d, tol, F, C, T, ca
     the grains' side): (V, c (3), S_A (3), S_B (3)) as :func:`_measure`."""
     nf = nplanes[i]
     _load_faces(F, C, T, wv, loops, counts, i, nf)
-    nf = _clip_faces(F, C, T, 0, nf, nx, ny, nz, d, -1, cap, ang, tol)
-    if nf == 0:
+    got = _clip_faces(F, C, T, 0, nf, nx, ny, nz, d, -1, cap, ang, tol)
+    if got == 0:
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    return _measure(F, C, T, 1, nf)
+    if got < 0:  # wholly inside the half-space
+        return _measure(F, C, T, 0, nf)
+    return _measure(F, C, T, 1, got)
 
 
 @njit(cache=True, inline="always")
@@ -553,103 +594,190 @@ def _apply(force, torque, i, fx, fy, fz, rx, ry, rz, sign):
     torque[i, 2] += sign * (rx * fy - ry * fx)
 
 
+# a pair's result, one row of ``out`` per listed pair: the force on i (3), the contact point (3),
+# F_n, the elastic energy, the mean depth and 1 if in contact
+OUT_WIDTH = 10
+# listed pairs below which a force evaluation stays on one thread (a parallel region's start costs
+# microseconds, which small sets stepped millions of times would feel)
+PARALLEL_PAIRS = 256
+
+
+@njit(cache=True, inline="always")
+def _pair_row(i, pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, counts, wv, wn, wd, start, nbr, hist,
+              lengths, periodic, prm, dt, out, F, C, T, cap, ang):
+    """The contacts of particle i with its listed neighbours j > i into ``out`` rows (forces are
+    summed later, in pair order, so the sums do not depend on the threads)."""
+    tol = 1e-12 * radius[i]
+    for k in range(start[i], start[i + 1]):
+        out[k, 9] = 0.0
+        j = nbr[k]
+        dx, dy, dz = ct.separation(pos, i, j, lengths, periodic)
+        rs = radius[i] + radius[j]
+        im = inv_mass[i] + inv_mass[j]
+        if dx * dx + dy * dy + dz * dz >= rs * rs or im == 0.0:
+            hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
+            continue
+        # j's image next to i
+        xjx = pos[i, 0] - dx
+        xjy = pos[i, 1] - dy
+        xjz = pos[i, 2] - dz
+        sx = xjx - pos[j, 0]
+        sy = xjy - pos[j, 1]
+        sz = xjz - pos[j, 2]
+        sep = separating_face(wv, nvert, wn, wd, nplanes, i, j, sx, sy, sz, int(hist[k, 3]))
+        if sep != 0:
+            hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
+            hist[k, 3] = sep
+            continue
+        hist[k, 3] = 0.0
+        vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = pair_overlap(wv, loops, counts, nplanes, wn, wd, i, j, sx, sy,
+                                                                     sz, pos[i, 0], pos[i, 1], pos[i, 2], radius[i],
+                                                                     tol, F, C, T, cap, ang)
+        if vol <= 0.0:
+            hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
+            continue
+        nx, ny, nz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, dx, dy, dz)
+        fx, fy, fz, fn, ep, delta = volume_force(prm, vol, area, nx, ny, nz, cx - pos[i, 0], cy - pos[i, 1],
+                                                 cz - pos[i, 2], cx - xjx, cy - xjy, cz - xjz, vel[i, 0], vel[i, 1],
+                                                 vel[i, 2], omega[i, 0], omega[i, 1], omega[i, 2], vel[j, 0],
+                                                 vel[j, 1], vel[j, 2], omega[j, 0], omega[j, 1], omega[j, 2],
+                                                 1.0 / im, hist, k, dt)
+        out[k, 0] = fx
+        out[k, 1] = fy
+        out[k, 2] = fz
+        out[k, 3] = cx
+        out[k, 4] = cy
+        out[k, 5] = cz
+        out[k, 6] = fn
+        out[k, 7] = ep
+        out[k, 8] = delta
+        out[k, 9] = 1.0
+
+
+@njit(cache=True, inline="always")
+def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt, force,
+              torque, wout, F, C, T, cap, ang):
+    """The plane walls' contacts of free particle i, added to its force and torque (only i's
+    rows are written: the rows of different particles may run at once). wout[i]: (contacts,
+    elastic energy, largest mean depth)."""
+    nw = walls.shape[0]
+    tol = 1e-12 * radius[i]
+    wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
+    for w in range(nw):
+        h = i * nw + w
+        nx = walls[w, 4]
+        ny = walls[w, 5]
+        nz = walls[w, 6]
+        d = nx * walls[w, 1] + ny * walls[w, 2] + nz * walls[w, 3]
+        lowest = radius[i]
+        if nx * pos[i, 0] + ny * pos[i, 1] + nz * pos[i, 2] - d < radius[i]:
+            for m in range(nvert[i]):
+                lowest = min(lowest, nx * wv[i, m, 0] + ny * wv[i, m, 1] + nz * wv[i, m, 2] - d)
+        if lowest >= 0.0:  # every corner on the grains' side: no overlap
+            whist[h, 0] = whist[h, 1] = whist[h, 2] = 0.0
+            continue
+        vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = plane_overlap(wv, loops, counts, nplanes, i, nx, ny, nz, d,
+                                                                      tol, F, C, T, cap, ang)
+        if vol <= 0.0:
+            whist[h, 0] = whist[h, 1] = whist[h, 2] = 0.0
+            continue
+        mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, nx, ny, nz)
+        rix = cx - pos[i, 0]
+        riy = cy - pos[i, 1]
+        riz = cz - pos[i, 2]
+        fx, fy, fz, fn, ep, delta = volume_force(wprm[w], vol, area, mx, my, mz, rix, riy, riz, 0.0, 0.0, 0.0,
+                                                 vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1],
+                                                 omega[i, 2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, mass[i], whist, h, dt)
+        _apply(force, torque, i, fx, fy, fz, rix, riy, riz, 1.0)
+        wout[i, 0] += 1.0
+        wout[i, 1] += ep
+        wout[i, 2] = max(wout[i, 2], delta)
+
+
+@njit(cache=True, parallel=True)
+def _rows_parallel(pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, counts, wv, wn, wd, start, nbr, hist,
+                   lengths, periodic, prm, dt, out, F, C, T, cap, ang):
+    for i in prange(pos.shape[0]):
+        t = get_thread_id()
+        _pair_row(i, pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, counts, wv, wn, wd, start, nbr, hist,
+                  lengths, periodic, prm, dt, out, F[t], C[t], T[t], cap[t], ang[t])
+
+
+@njit(cache=True, parallel=True)
+def _walls_parallel(pos, vel, omega, radius, mass, fixed, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt,
+                    force, torque, wout, F, C, T, cap, ang):
+    for i in prange(pos.shape[0]):
+        if fixed[i]:
+            wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
+            continue
+        t = get_thread_id()
+        _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt, force,
+                  torque, wout, F[t], C[t], T[t], cap[t], ang[t])
+
+
 @njit(cache=True)
 def polyhedron_forces(pos, vel, omega, radius, inner, mass, inv_mass, fixed, orientation, bv, nvert, bplanes, nplanes,
                       loops, counts, wv, wn, wd, start, nbr, hist, lengths, periodic, prm, walls, wprm, whist, dt,
-                      force, torque, energy, stats, F, C, T, cap, ang):
+                      force, torque, energy, stats, F, C, T, cap, ang, out, wout):
     """Contact forces and torques of every listed pair of polyhedra (half list) and of every free
     polyhedron with every plane wall, at the current positions and orientations (world geometry
     recomputed first). ``hist`` (pairs, 4): the tangential slip and the pair's last separating
-    face (:func:`separating_face`). stats: [pair contacts, wall contacts, largest mean depth / smaller
-    inscribed radius now, worst over the run]."""
+    face (:func:`separating_face`). The pairs' overlaps are found row by row (in parallel when
+    at least ``PARALLEL_PAIRS`` are listed, each thread with its own clipping buffers, the
+    leading axis of F, C, T, cap, ang), into ``out`` (pairs, OUT_WIDTH); the forces are then
+    summed in pair order, so the result does not depend on the thread count. ``wout`` (N, 3):
+    the walls' per-particle results. stats: [pair contacts, wall contacts, largest mean depth /
+    smaller inscribed radius now, worst over the run]."""
     force[:] = 0.0
     torque[:] = 0.0
     world_geometry(pos, orientation, bv, nvert, bplanes, nplanes, wv, wn, wd)
     n = pos.shape[0]
+    if nbr.shape[0] >= PARALLEL_PAIRS and F.shape[0] > 1:
+        _rows_parallel(pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, counts, wv, wn, wd, start, nbr, hist,
+                       lengths, periodic, prm, dt, out, F, C, T, cap, ang)
+    else:
+        for i in range(n):
+            _pair_row(i, pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, counts, wv, wn, wd, start, nbr,
+                      hist, lengths, periodic, prm, dt, out, F[0], C[0], T[0], cap[0], ang[0])
     epot = 0.0
     pairs = 0
     worst = 0.0
     for i in range(n):
-        tol = 1e-12 * radius[i]
         for k in range(start[i], start[i + 1]):
+            if out[k, 9] == 0.0:
+                continue
             j = nbr[k]
             dx, dy, dz = ct.separation(pos, i, j, lengths, periodic)
-            rs = radius[i] + radius[j]
-            im = inv_mass[i] + inv_mass[j]
-            if dx * dx + dy * dy + dz * dz >= rs * rs or im == 0.0:
-                hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
-                continue
-            # j's image next to i
-            xjx = pos[i, 0] - dx
-            xjy = pos[i, 1] - dy
-            xjz = pos[i, 2] - dz
-            sx = xjx - pos[j, 0]
-            sy = xjy - pos[j, 1]
-            sz = xjz - pos[j, 2]
-            sep = separating_face(wv, nvert, wn, wd, nplanes, i, j, sx, sy, sz, int(hist[k, 3]))
-            if sep != 0:
-                hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
-                hist[k, 3] = sep
-                continue
-            hist[k, 3] = 0.0
-            vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = pair_overlap(wv, loops, counts, nplanes, wn, wd, i, j, sx,
-                                                                         sy, sz, tol, F, C, T, cap, ang)
-            if vol <= 0.0:
-                hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
-                continue
-            nx, ny, nz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, dx, dy, dz)
-            rix = cx - pos[i, 0]
-            riy = cy - pos[i, 1]
-            riz = cz - pos[i, 2]
-            rjx = cx - xjx
-            rjy = cy - xjy
-            rjz = cz - xjz
-            fx, fy, fz, fn, ep, delta = volume_force(prm, vol, area, nx, ny, nz, rix, riy, riz, rjx, rjy, rjz,
-                                                     vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1],
-                                                     omega[i, 2], vel[j, 0], vel[j, 1], vel[j, 2], omega[j, 0],
-                                                     omega[j, 1], omega[j, 2], 1.0 / im, hist, k, dt)
-            epot += ep
-            _apply(force, torque, i, fx, fy, fz, rix, riy, riz, 1.0)
-            _apply(force, torque, j, fx, fy, fz, rjx, rjy, rjz, -1.0)
+            fx = out[k, 0]
+            fy = out[k, 1]
+            fz = out[k, 2]
+            cx = out[k, 3]
+            cy = out[k, 4]
+            cz = out[k, 5]
+            _apply(force, torque, i, fx, fy, fz, cx - pos[i, 0], cy - pos[i, 1], cz - pos[i, 2], 1.0)
+            _apply(force, torque, j, fx, fy, fz, cx - (pos[i, 0] - dx), cy - (pos[i, 1] - dy), cz - (pos[i, 2] - dz),
+                   -1.0)
+            epot += out[k, 7]
             pairs += 1
-            r = delta / min(inner[i], inner[j])
+            r = out[k, 8] / min(inner[i], inner[j])
             if r > worst:
                 worst = r
-    nw = walls.shape[0]
     wall_contacts = 0
-    for i in range(n):
-        if fixed[i]:
-            continue
-        tol = 1e-12 * radius[i]
-        for w in range(nw):
-            h = i * nw + w
-            nx = walls[w, 4]
-            ny = walls[w, 5]
-            nz = walls[w, 6]
-            d = nx * walls[w, 1] + ny * walls[w, 2] + nz * walls[w, 3]
-            lowest = radius[i]
-            if nx * pos[i, 0] + ny * pos[i, 1] + nz * pos[i, 2] - d < radius[i]:
-                for m in range(nvert[i]):
-                    lowest = min(lowest, nx * wv[i, m, 0] + ny * wv[i, m, 1] + nz * wv[i, m, 2] - d)
-            if lowest >= 0.0:  # every corner on the grains' side: no overlap
-                whist[h, 0] = whist[h, 1] = whist[h, 2] = 0.0
-                continue
-            vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = plane_overlap(wv, loops, counts, nplanes, i, nx, ny, nz,
-                                                                          d, tol, F, C, T, cap, ang)
-            if vol <= 0.0:
-                whist[h, 0] = whist[h, 1] = whist[h, 2] = 0.0
-                continue
-            mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, nx, ny, nz)
-            rix = cx - pos[i, 0]
-            riy = cy - pos[i, 1]
-            riz = cz - pos[i, 2]
-            fx, fy, fz, fn, ep, delta = volume_force(wprm[w], vol, area, mx, my, mz, rix, riy, riz, 0.0, 0.0, 0.0,
-                                                     vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1],
-                                                     omega[i, 2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, mass[i], whist, h, dt)
-            epot += ep
-            _apply(force, torque, i, fx, fy, fz, rix, riy, riz, 1.0)
-            wall_contacts += 1
-            r = delta / inner[i]
+    if walls.shape[0] > 0:
+        if n >= PARALLEL_PAIRS and F.shape[0] > 1:
+            _walls_parallel(pos, vel, omega, radius, mass, fixed, nvert, nplanes, loops, counts, wv, walls, wprm,
+                            whist, dt, force, torque, wout, F, C, T, cap, ang)
+        else:
+            for i in range(n):
+                if fixed[i]:
+                    wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
+                    continue
+                _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt,
+                          force, torque, wout, F[0], C[0], T[0], cap[0], ang[0])
+        for i in range(n):
+            wall_contacts += int(wout[i, 0])
+            epot += wout[i, 1]
+            r = wout[i, 2] / inner[i]
             if r > worst:
                 worst = r
     energy[0] = epot
