@@ -1,7 +1,8 @@
 """Discrete-element time integration of spheres (disks in 2D) with the contacts of
-:mod:`damcrack.grains.contacts`, and of 2D convex polygons (and ellipses, as their inscribed
+:mod:`damcrack.grains.contacts`, of 2D convex polygons (and ellipses, as their inscribed
 polygons) with those of :mod:`damcrack.grains.polygon_contacts` (the angle advances with the
-position).
+position), and of 3D convex polyhedra with those of :mod:`damcrack.grains.polyhedron_contacts`
+(rotation by the angular momentum with the full inertia tensor, :func:`_advance_polyhedra`).
 
 Velocity Verlet (kick-drift-kick) for translation and rotation, whole loops in Numba:
 
@@ -426,7 +427,7 @@ class DEM:
                                  f"their inscribed {ELLIPSE_SIDES}-gons, and a many-sided polygon rocking on its "
                                  "corners gains energy from the laws that are not conservative)",
                                  "mean-depth-potential for sets with ellipses")
-        elif material.model == "mean-depth-potential" and not self.polyhedra:
+        elif material.model == "mean-depth-potential":
             raise InputError("contacts.model", "mean-depth-potential is the conservative law of overlapping 2D "
                              "polygons", "linear, hertz or overlap-volume for spheres and disks; "
                              "mean-depth-potential for sets holding 2D convex polygons or ellipses")

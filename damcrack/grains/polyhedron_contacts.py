@@ -1,9 +1,9 @@
 """DEM contacts of convex polyhedra (3D), by the volume of their overlap.
 
 Two convex polyhedra A and B in contact overlap in a convex polyhedron: A's faces clipped by
-every plane of B (Sutherland-Hodgman on each face, the cut closed by a cap face on B's plane;
-e.g. Nassauer & Kuna 2013, Comput. Part. Mech. 1, who use the same clipping for polyhedral
-DEM). Of that overlap:
+every plane of B (Sutherland-Hodgman on each face, the cut closed by a cap face on B's plane).
+The force depends on that overlap's volume, as in the report's Eq. 51 (there summed over grid
+cells; here exact). Of that overlap:
 
 * ``V``, its volume, and ``c``, its centroid (tetrahedra from an interior point);
 * ``S_A``, the vector area of its boundary that is A's surface (A's faces inside B), and

@@ -760,6 +760,14 @@ def polyhedron_contacts():
                                      "g (sin theta - mu cos theta)",
                                      f"it rocks on its leading edge while it slides: pitch rate up to "
                                      f"{out['pitch_rate']:.2f} rad/s, tilt up to {out['largest_tilt_deg']:.2g} deg"))
+            flat = ex.block_on_tilted_floor(1e-3, 1e-3, tilt, 0.5, stiffness=1.0e4)
+            rows.append(Row(name, "the same cube against the 2D square of dem.polygon_contacts (the same law and "
+                                  "loading): relative difference of the acceleration", out["acceleration"] /
+                            flat["acceleration"] - 1.0, 0.0, "-", "below 1e-9",
+                            bool(abs(out["acceleration"] / flat["acceleration"] - 1.0) < 1e-9),
+                            "the 2D polygon contact (an independent implementation: chord and area)",
+                            f"largest tilt {out['largest_tilt_deg']:.6g} deg in 3D, {flat['largest_tilt_deg']:.6g} deg "
+                            "in 2D: the rocking is the law's"))
     threshold = math.degrees(math.atan(0.5))
     for tilt, tips in ((26.0, False), (27.0, True)):
         out = px.block_on_incline(size=(1e-3, 1e-3, 2e-3), tilt_deg=tilt, friction=1.0)
@@ -800,24 +808,31 @@ def polyhedron_contacts():
 
 @case("dem.polyhedron_packing", quick=False)
 def polyhedron_packing():
-    """Cubes poured by the polyhedron DEM (240 grains, friction 0.5 and 0.1, laterally periodic):
-    the bulk solid fraction against Baker & Kudrolli's random loose packing of cubes, and the
-    friction trend (less friction, denser)."""
+    """Cubes poured by the polyhedron DEM (480 grains about 13 d deep, three pours each at friction
+    0.5 and 0.1, laterally periodic): the bulk solid fraction against Baker & Kudrolli's random
+    loose packing of cubes, and the friction trend (less friction, denser)."""
     name = "dem.polyhedron_packing"
     rows = []
-    fractions = {}
+    stats = {}
     for mu in (0.5, 0.1):
-        out = pk.polyhedron_deposition("cube", 1.0e-3, 240, (6.0e-3, 6.0e-3), friction=mu, rng=1)
-        fractions[mu] = out["solid_fraction"]
-        lo, hi = out["bulk_slab"]
-        rows.append(comparison_row(name, f"solid fraction of 240 poured cubes, friction {mu:g} (bulk, {lo * 1e3:.1f} to "
-                                         f"{hi * 1e3:.1f} mm)", out["solid_fraction"], 0.54, "-",
+        runs = [pk.polyhedron_deposition("cube", 1.0e-3, 480, (6.0e-3, 6.0e-3), friction=mu, rng=seed)
+                for seed in (1, 2, 3)]
+        phi = np.array([r["solid_fraction"] for r in runs])
+        mean, err = float(phi.mean()), float(phi.std(ddof=1) / math.sqrt(phi.size))
+        stats[mu] = (mean, err)
+        lo, hi = runs[0]["bulk_slab"]
+        rows.append(comparison_row(name, f"solid fraction of 480 poured cubes, friction {mu:g} (bulk slab, e.g. "
+                                         f"{lo * 1e3:.1f} to {hi * 1e3:.1f} mm; mean of 3 pours)", mean, 0.54, "-",
                                    "Baker & Kudrolli (2010), Phys. Rev. E 82, 061304: plastic dice, random loose "
                                    "packing 0.54 +- 0.01 (fluidized), densest random 0.67 (vibrated)",
-                                   f"settled {out['settled']} after {out['time']:.3g} s, {out['steps']} steps; worst "
-                                   f"mean depth {out['worst_overlap']:.1%} of an inscribed radius"))
-    rows.append(Row(name, "solid fraction at friction 0.1 minus at 0.5", fractions[0.1] - fractions[0.5], 0.0, "-",
-                    "above 0", bool(fractions[0.1] > fractions[0.5]),
+                                   f"pours {', '.join(f'{x:.4f}' for x in phi)} (standard error {err:.4f}); all "
+                                   f"settled: {all(r['settled'] for r in runs)}; worst mean depth "
+                                   f"{max(r['worst_overlap'] for r in runs):.1%} of an inscribed radius"))
+    diff = stats[0.1][0] - stats[0.5][0]
+    spread = math.hypot(stats[0.1][1], stats[0.5][1])
+    rows.append(Row(name, "solid fraction at friction 0.1 minus at 0.5 (means of 3 pours)", diff, 0.0, "-",
+                    "above 3 standard errors", bool(diff > 3 * spread),
                     "friction loosens random packings (Baker & Kudrolli 2010: ceramic tetrahedra pack looser than "
-                    "plastic ones)", f"{fractions[0.1]:.4f} against {fractions[0.5]:.4f}"))
+                    "plastic ones)", f"{stats[0.1][0]:.4f} against {stats[0.5][0]:.4f}, standard error of the "
+                    f"difference {spread:.4f}"))
     return rows
