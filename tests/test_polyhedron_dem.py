@@ -195,3 +195,19 @@ def test_polyhedron_grain_has_the_equivalent_volume():
         assert ConvexHull(v).volume == pytest.approx(math.pi / 6 * 1e-9, rel=1e-12)
     with pytest.raises(InputError):
         polyhedron_grain("sphere", 1e-3)
+
+
+def test_volumes_below_are_exact_for_a_tilted_cube():
+    # a cube turned 45 deg about x: its section area at height z above its lowest edge is
+    # side * 2 min(z, 2h - z) (h = side / sqrt 2), so the volume below z is side * z^2 up to h
+    a = math.radians(45.0)
+    p = Particles.polyhedra([[0.0, 0.0, 2e-3]], CUBE, 2500.0, orientation=[math.cos(a / 2), math.sin(a / 2), 0, 0])
+    geo = hc.Geometry(p)
+    geo.update(p.position, p.orientation)
+    h = SIDE / math.sqrt(2.0)
+    bottom = 2e-3 - h
+    z = np.array([bottom - 1e-4, bottom + 0.3 * h, bottom + h, bottom + 1.7 * h, bottom + 2 * h + 1e-4])
+    below = geo.volumes_below(z)
+    dz = np.clip(z - bottom, 0.0, 2 * h)
+    ref = np.where(dz <= h, SIDE * dz**2, SIDE**3 - SIDE * (2 * h - dz) ** 2)
+    assert below == pytest.approx(ref, rel=1e-12, abs=1e-22)
