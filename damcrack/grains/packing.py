@@ -350,6 +350,18 @@ def random_packing_porosity(diameters_or_gradation, porosity: float, lengths, pe
 
 
 # --- gravity deposition -------------------------------------------------------------------------
+def _settle_pour(dem, fall: float, threshold: float, max_time: float | None, progress: bool) -> None:
+    """Run a pour until it has settled: at least half the column's fall time (``fall`` [s]) and
+    a kinetic energy below ``threshold`` [J], or ``max_time`` (default 10 falls), in chunks of
+    2 % of a fall."""
+
+    def settled(d):
+        return d.time > 0.5 * fall and d.kinetic_energy() < threshold
+
+    chunk = max(50, int(0.02 * fall / dem.dt))
+    dem.run(max_time or 10 * fall, chunk=chunk, callback=settled, progress=progress)
+
+
 def gravity_deposition(radius, lateral, ndim: int = 3, density: float = 2500.0, friction: float = 0.0,
                        restitution: float = 0.3, material: ct.ContactMaterial | None = None, gravity: float = 9.81,
                        terminal_velocity: float = 0.1, rough_floor: bool = True, rng=None,
@@ -425,14 +437,8 @@ def gravity_deposition(radius, lateral, ndim: int = 3, density: float = 2500.0, 
     dem = DEM(part, material, walls=[ct.Wall("plane", point=(0, 0, 0), normal=tuple(normal))], box=box, gravity=g,
               impact_velocity=2 * terminal_velocity, drag=drag)
     fall = lengths[up] / terminal_velocity
-    max_time = max_time or 10 * fall
     threshold = settle_ratio * float(mass.mean()) * gravity * d_mean * n
-
-    def settled(d):
-        return d.time > 0.5 * fall and d.kinetic_energy() < threshold
-
-    chunk = max(50, int(0.02 * fall / dem.dt))
-    dem.run(max_time, chunk=chunk, callback=settled, progress=progress)
+    _settle_pour(dem, fall, threshold, max_time, progress)
     free = ~part.fixed
     info = {"steps": dem.steps, "time": dem.time, "dt": dem.dt, "kinetic_energy": dem.kinetic_energy(),
             "settled": bool(dem.kinetic_energy() < threshold), "worst_overlap": dem.stats.worst_overlap,
@@ -547,14 +553,8 @@ def polyhedron_deposition(shape: str, diameter, count: int | None, lateral, fric
     dem = DEM(grains, material, walls=[ct.Wall("plane", point=(0, 0, 0), normal=(0, 0, 1))], box=box,
               gravity=(0.0, 0.0, -gravity), drag=drag)
     fall = lengths[2] / terminal_velocity
-    max_time = max_time or 10 * fall
     threshold = settle_ratio * float(mass.mean()) * gravity * diameter * count
-
-    def settled(d):
-        return d.time > 0.5 * fall and d.kinetic_energy() < threshold
-
-    chunk = max(50, int(0.02 * fall / dem.dt))
-    dem.run(max_time, chunk=chunk, callback=settled, progress=progress)
+    _settle_pour(dem, fall, threshold, max_time, progress)
     geo = dem.geometry
     geo.update(grains.position, grains.orientation)
     top = float(np.max([geo.vertices[i, : geo.n_vertices[i], 2].max() for i in range(count)]))
