@@ -575,11 +575,9 @@ def _cmd_grains_pack(args) -> int:
         else:
             unit = np.pi / 6 * args.diameter_m**3 if ndim == 3 else np.pi / 4 * args.diameter_m**2
             d = np.full(max(1, int(round(volume / unit))), args.diameter_m)
-        if args.shape != "sphere":
+        if args.shape != "sphere":  # d: as many grains of the spheres' volumes, as equivalent diameters
             if ndim != 3:
                 raise InputError("--shape", f"{args.shape} in a 2D box", "3 box lengths for polyhedra")
-            if grad is None:  # as many grains of equal volume as the spheres would be
-                d = np.full(max(1, int(round(volume / (np.pi / 6 * args.diameter_m**3)))), args.diameter_m)
             res = pk.polyhedron_deposition(args.shape, d, None, box[:2], friction=args.friction, rng=rng,
                                            progress=not args.quiet)
             sm = pk.write_polyhedron_packing(args.out, res)

@@ -211,3 +211,16 @@ def test_volumes_below_are_exact_for_a_tilted_cube():
     dz = np.clip(z - bottom, 0.0, 2 * h)
     ref = np.where(dz <= h, SIDE * dz**2, SIDE**3 - SIDE * (2 * h - dz) ** 2)
     assert below == pytest.approx(ref, rel=1e-12, abs=1e-22)
+
+
+def test_fluid_solver_takes_a_cube_resting_on_the_floor_with_contacts():
+    from damcrack.grains.grid import WALL, Grid
+    from damcrack.grains.solver import FlowSolver, FluidProperties
+
+    grid = Grid((40, 40, 40), 1e-4, boundaries=((WALL, WALL),) * 3)
+    fluid = FluidProperties(1000.0, 1e-3)
+    resting = Particles.polyhedra([[2e-3, 2e-3, SIDE / 2]], CUBE, 2500.0)  # its circumscribed sphere crosses z = 0
+    with pytest.raises(InputError, match="boundary"):
+        FlowSolver(grid, fluid, resting.copy())
+    solver = FlowSolver(grid, fluid, resting, contacts=LINEAR)
+    assert solver.dem.polyhedra and solver.dem.stats_arr[1] == 0

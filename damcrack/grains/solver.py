@@ -304,10 +304,26 @@ class FlowSolver:
                                  "with the mean-depth-potential law), or 3D convex polyhedra only")
         lo = np.asarray(g.origin)
         hi = lo + g.lengths
+        corners = None
+        if self._contacts is not None and p.count and np.all(p.shape_id == POLYHEDRON):
+            # with contacts a polyhedron may start resting on a side (the steps check its corners
+            # too, DEM.polyhedron_extent): its corners, not its circumscribed sphere
+            from .polyhedron_contacts import Geometry
+
+            geo = Geometry(p)
+            geo.update(p.position, p.orientation)
+            valid = np.arange(geo.vertices.shape[1])[None, :] < geo.n_vertices[:, None]
+            corners = geo.vertices, valid
         for a in range(self.ndim):
             if g.periodic(a):
                 continue
-            out = (p.position[:, a] - p.radius < lo[a] - 1e-12) | (p.position[:, a] + p.radius > hi[a] + 1e-12)
+            if corners is not None:
+                c = corners[0][:, :, a]
+                low = np.where(corners[1], c, np.inf).min(axis=1)
+                high = np.where(corners[1], c, -np.inf).max(axis=1)
+            else:
+                low, high = p.position[:, a] - p.radius, p.position[:, a] + p.radius
+            out = (low < lo[a] - 1e-12) | (high > hi[a] + 1e-12)
             if out.any():
                 i = int(np.flatnonzero(out)[0])
                 raise InputError(f"particles[{i}].position", f"particle crosses the {'xyz'[a]} boundary at start "
