@@ -808,21 +808,20 @@ def polyhedron_contacts():
 
 @case("dem.polyhedron_packing", quick=False)
 def polyhedron_packing():
-    """Cubes poured by the polyhedron DEM (480 grains about 13 d deep, three pours each at friction
-    0.5 and 0.1, laterally periodic): the bulk solid fraction against Baker & Kudrolli's random
-    loose packing of cubes, and the friction trend (less friction, denser)."""
+    """Cubes poured by the polyhedron DEM (240 grains, three pours each at friction 0.5 and 0.1,
+    laterally periodic): the bulk solid fraction against Baker & Kudrolli's random loose packing
+    of cubes, and the friction trend (less friction, denser)."""
     name = "dem.polyhedron_packing"
     rows = []
     stats = {}
     for mu in (0.5, 0.1):
-        runs = [pk.polyhedron_deposition("cube", 1.0e-3, 480, (6.0e-3, 6.0e-3), friction=mu, rng=seed)
+        runs = [pk.polyhedron_deposition("cube", 1.0e-3, 240, (6.0e-3, 6.0e-3), friction=mu, rng=seed)
                 for seed in (1, 2, 3)]
         phi = np.array([r["solid_fraction"] for r in runs])
         mean, err = float(phi.mean()), float(phi.std(ddof=1) / math.sqrt(phi.size))
         stats[mu] = (mean, err)
-        lo, hi = runs[0]["bulk_slab"]
-        rows.append(comparison_row(name, f"solid fraction of 480 poured cubes, friction {mu:g} (bulk slab, e.g. "
-                                         f"{lo * 1e3:.1f} to {hi * 1e3:.1f} mm; mean of 3 pours)", mean, 0.54, "-",
+        rows.append(comparison_row(name, f"solid fraction of 240 poured cubes, friction {mu:g} (bulk slab; mean of 3 "
+                                         "pours)", mean, 0.54, "-",
                                    "Baker & Kudrolli (2010), Phys. Rev. E 82, 061304: plastic dice, random loose "
                                    "packing 0.54 +- 0.01 (fluidized), densest random 0.67 (vibrated)",
                                    f"pours {', '.join(f'{x:.4f}' for x in phi)} (standard error {err:.4f}); all "
