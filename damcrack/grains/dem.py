@@ -651,10 +651,7 @@ class DEM:
     def polyhedron_extent(self, axis: int) -> tuple[np.ndarray, np.ndarray]:
         """Lowest and highest world coordinate of each polyhedron's corners along ``axis``, at the
         state of the last force evaluation (the end of the last step)."""
-        g = self.geometry
-        valid = np.arange(g.vertices.shape[1])[None, :] < g.n_vertices[:, None]
-        c = g.vertices[:, :, axis]
-        return np.where(valid, c, np.inf).min(axis=1), np.where(valid, c, -np.inf).max(axis=1)
+        return self.geometry.extent(axis)
 
     def estimate_contact_time(self, impact_velocity: float | None = None) -> float:
         """Duration of the stiffest binary contact: the smallest particle pair (m* = m/2) and a

@@ -557,7 +557,7 @@ def polyhedron_deposition(shape: str, diameter, count: int | None, lateral, fric
     _settle_pour(dem, fall, threshold, max_time, progress)
     geo = dem.geometry
     geo.update(grains.position, grains.orientation)
-    top = float(np.max([geo.vertices[i, : geo.n_vertices[i], 2].max() for i in range(count)]))
+    top = float(geo.extent(2)[1].max())
     skip = min(2.0 * diameter, 0.25 * top)  # a thin pack keeps its middle half
     lo, hi = skip, top - skip
     info = {"steps": dem.steps, "time": dem.time, "dt": dem.dt, "kinetic_energy": dem.kinetic_energy(),

@@ -159,6 +159,13 @@ class Geometry:
         world_geometry(position, orientation, self.body_vertices, self.n_vertices, self.planes, self.n_planes,
                        self.vertices, self.normals, self.offsets)
 
+    def extent(self, axis: int) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest world coordinate of each body's corners along ``axis`` at the last
+        update."""
+        valid = np.arange(self.vertices.shape[1])[None, :] < self.n_vertices[:, None]
+        c = self.vertices[:, :, axis]
+        return np.where(valid, c, np.inf).min(axis=1), np.where(valid, c, -np.inf).max(axis=1)
+
     def pair(self, i: int, j: int, shift=(0.0, 0.0, 0.0)):
         """Overlap of polyhedron i with j (shifted by ``shift``) at the last update: (V, centroid
         (3,), S_A (3,), S_B (3,))."""

@@ -310,17 +310,13 @@ class FlowSolver:
             # too, DEM.polyhedron_extent): its corners, not its circumscribed sphere
             from .polyhedron_contacts import Geometry
 
-            geo = Geometry(p)
-            geo.update(p.position, p.orientation)
-            valid = np.arange(geo.vertices.shape[1])[None, :] < geo.n_vertices[:, None]
-            corners = geo.vertices, valid
+            corners = Geometry(p)
+            corners.update(p.position, p.orientation)
         for a in range(self.ndim):
             if g.periodic(a):
                 continue
             if corners is not None:
-                c = corners[0][:, :, a]
-                low = np.where(corners[1], c, np.inf).min(axis=1)
-                high = np.where(corners[1], c, -np.inf).max(axis=1)
+                low, high = corners.extent(a)
             else:
                 low, high = p.position[:, a] - p.radius, p.position[:, a] + p.radius
             out = (low < lo[a] - 1e-12) | (high > hi[a] + 1e-12)
