@@ -569,7 +569,14 @@ def _cmd_grains_pack(args) -> int:
         else:
             pack = pk.random_packing_porosity(src, args.porosity, lengths, ndim=ndim, rng=rng)
     elif args.kind == "deposition":
-        volume = float(np.prod(box)) * (1 - args.porosity)
+        if args.container == "cylinder":
+            if args.shape == "sphere" or len(box) != 3:
+                raise InputError("--container", f"cylinder with {args.shape} grains in {len(box)} box lengths",
+                                 "a cylinder for polyhedra (--shape cube|tetrahedron|octahedron|irregular), with "
+                                 "--box-m DIAMETER DIAMETER HEIGHT")
+            volume = np.pi / 4 * box[0] ** 2 * box[2] * (1 - args.porosity)
+        else:
+            volume = float(np.prod(box)) * (1 - args.porosity)
         if grad is not None:
             d = pk.gradation_diameters(*grad, volume, rng, d_min=args.d_min_m, ndim=ndim)
         else:
@@ -579,7 +586,7 @@ def _cmd_grains_pack(args) -> int:
             if ndim != 3:
                 raise InputError("--shape", f"{args.shape} in a 2D box", "3 box lengths for polyhedra")
             res = pk.polyhedron_deposition(args.shape, d, None, box[:2], friction=args.friction, rng=rng,
-                                           progress=not args.quiet)
+                                           progress=not args.quiet, container=args.container)
             sm = pk.write_polyhedron_packing(args.out, res)
             if not args.quiet:
                 print(f"deposition: {sm['count']} {args.shape} grains, bulk porosity {sm['porosity']:.4f} (solid "
@@ -723,6 +730,9 @@ def build_parser() -> argparse.ArgumentParser:
     grp.add_argument("--shape", choices=("sphere",) + ("cube", "tetrahedron", "octahedron", "irregular"),
                      default="sphere", help="deposition: the grains' shape; polyhedra (3D) have --diameter-m (or the "
                      "gradation's sizes) as their equivalent diameter; irregular: hulls of 12 random points")
+    grp.add_argument("--container", choices=("box", "cylinder"), default="box",
+                     help="deposition of polyhedra: box (periodic sides) or cylinder (a round column, e.g. a "
+                          "permeameter's mould, --box-m's first length its diameter; writes the radial porosity)")
     grp.add_argument("--lattice", choices=["sc", "bcc", "fcc", "square", "hex"], default="fcc")
     grp.add_argument("--cells", type=int, nargs="+", default=[4, 4, 4])
     grp.add_argument("--base-diameter-m", type=float, default=0.4e-3)

@@ -126,8 +126,8 @@ def test_refused_laws(change, field):
     assert err.value.field == field
 
 
-@pytest.mark.parametrize("wall", [ct.Wall("cylinder", radius=1e-2), ct.Wall("plane", hole_radius=1e-3),
-                                  ct.Wall("cone", half_angle=0.5, z_max=1.0)])
+@pytest.mark.parametrize("wall", [ct.Wall("cylinder", radius=1e-2, inside=False), ct.Wall("plane", hole_radius=1e-3),
+                                  ct.Wall("triangle", vertices=((0, 0, 0), (1, 0, 0), (0, 1, 0)))])
 def test_refused_walls(wall):
     p = Particles.polyhedra([[0.0, 0.0, 5e-3]], CUBE, 2500.0)
     with pytest.raises(InputError) as err:

@@ -254,6 +254,10 @@ class Wall:
     end; :func:`polyline_walls` sets them). Triangles of a mesh and segments of a polyline share
     their edges and ends: a grain whose nearest point of one lies on an edge or end that another
     wall in contact also holds is one contact, not two (:func:`wall_forces`).
+    ``facets``: for polyhedra, the sides of the regular prism (cylinder) or pyramid (cone) tangent
+    to the surface that stands for it (:func:`~damcrack.grains.polyhedron_contacts.revolved_overlap`);
+    0 (the default) chooses them so that its corners lie within 1e-3 of the smallest grain's
+    inscribed radius of the surface. Spheres see the exact surface.
     """
 
     kind: str
@@ -266,10 +270,16 @@ class Wall:
     z_min: float = 0.0
     z_max: float = math.inf
     hole_radius: float = 0.0
+    facets: int = 0
     vertices: tuple | None = None
     start_side: tuple | None = None
     end_side: tuple | None = None
     material: ContactMaterial | None = None
+
+    def _facets(self) -> int:
+        if self.facets != int(self.facets) or (self.facets != 0 and self.facets < 3):
+            raise InputError(f"walls.{self.kind}.facets", f"{self.facets}", "0 (automatic) or an integer >= 3")
+        return int(self.facets)
 
     def packed(self) -> np.ndarray:
         w = np.zeros(WALL_WIDTH)
@@ -287,6 +297,7 @@ class Wall:
             w[4:7] = unit(self.axis, "axis")
             w[7] = self.radius
             w[8] = 1.0 if self.inside else -1.0
+            w[10] = self._facets()
         elif self.kind == "cone":
             if not (0 < self.half_angle < math.pi / 2):
                 raise InputError("walls.cone.half_angle", f"{self.half_angle}", "0 < angle < pi/2 rad")
@@ -298,6 +309,7 @@ class Wall:
             w[7] = self.half_angle
             w[8] = self.z_min
             w[9] = self.z_max if math.isfinite(self.z_max) else 1e300
+            w[10] = self._facets()
         elif self.kind == "triangle":
             v = np.asarray(self.vertices, float).reshape(3, 3)
             if np.linalg.norm(np.cross(v[1] - v[0], v[2] - v[0])) == 0:

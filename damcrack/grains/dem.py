@@ -272,7 +272,7 @@ def _free_rotation(q, moments, angmom, i, dt):
 def _advance_polyhedra(nsteps, dt, pos, vel, omega, angmom, orientation, moments, radius, inner, mass, inv_mass, fixed,
                        bv, nvert, bplanes, nplanes, loops, counts, wv, wn, wd, gravity, ext_acc, ext_ang, drag, force,
                        torque, box_lo, box_len, periodic, skin, max_radius, start, nbr, hist, pos_ref, walls, wprm,
-                       whist, prm, energy, stats, F, C, T, cap, ang):
+                       whist, prm, energy, stats, F, C, T, cap, ang, runs):
     """``nsteps`` velocity-Verlet steps of 3D convex polyhedra (:mod:`.polyhedron_contacts`).
     Rotation by the angular momentum L (world frame): L is kicked by the torque, the orientation
     turns in the drift as a free body at that L (:func:`_free_rotation`), and omega =
@@ -330,7 +330,7 @@ def _advance_polyhedra(nsteps, dt, pos, vel, omega, angmom, orientation, moments
             stats[4] += 1
         hc.polyhedron_forces(pos, vpred, wpred, radius, inner, mass, inv_mass, fixed, orientation, bv, nvert, bplanes,
                              nplanes, loops, counts, wv, wn, wd, start, nbr, hist, box_len, periodic, prm, walls, wprm,
-                             whist, dt, force, torque, energy, stats, F, C, T, cap, ang, out, wout)
+                             whist, dt, force, torque, energy, stats, F, C, T, cap, ang, runs, out, wout)
         for i in range(n):
             if fixed[i]:
                 continue
@@ -455,6 +455,8 @@ class DEM:
                 raise InputError("walls.material", f"segments {int(w)} and {nxt} are joined in one polyline but "
                                  "have different contact parameters", "one material along a polyline "
                                  "(polyline_walls(..., material=...)), or separate polylines")
+        if self.polyhedra:
+            self._wall_facets()
         self.periodic = np.array(self.box.periodic, dtype=np.bool_)
         if self.ndim == 2:
             self.periodic[2] = False  # a 2D run is one slab thick: no contacts across z
@@ -496,8 +498,14 @@ class DEM:
         self.stats_arr = np.zeros(5)
         self.time = 0.0
         self.steps = 0
-        # polygon sets: two history rows per (particle, wall), for the two parts of a slotted wall
-        self.whist = np.zeros(((2 if self.polygons else 1) * n * len(self.walls), 3))
+        if self.polyhedra:
+            # WALL_RUNS rows per (particle, wall): a curved wall's separate contacts, each with its
+            # slip and azimuth (polyhedron_contacts.match_wall_slots)
+            self.whist = np.zeros((hc.WALL_RUNS * n * len(self.walls), 4))
+            self.whist[:, 3] = hc.FREE_SLOT
+        else:
+            # polygon sets: two rows per (particle, wall), for the two parts of a slotted wall
+            self.whist = np.zeros(((2 if self.polygons else 1) * n * len(self.walls), 3))
         self.wrol = np.zeros((n * len(self.walls), 3))
         if self.polygons:
             self.n_vertices = p.n_planes.copy()
@@ -535,6 +543,28 @@ class DEM:
         self.angular_momentum = np.einsum("nij,nj->ni", p.world_inertia(), p.omega)
         self.angular_momentum[p.fixed] = 0.0
         self._omega_out = p.omega.copy()  # omega as the last advance left it (see advance)
+
+    def _wall_facets(self):
+        """The facet count of each cylinder and cone wall's prism or pyramid for the polyhedra
+        (packed column 10): as given, or the fewest (a multiple of 4) whose corners lie within
+        1e-3 of the smallest inscribed radius of the surface, at the cylinder's radius or the
+        cone's at its upper end (for an open cone, at the farthest axial reach of a grain now)."""
+        p = self.particles
+        tolerance = 1e-3 * float(p.inner_radius.min())
+        for k, w in enumerate(self.walls):
+            if w.kind not in ("cylinder", "cone") or w.facets:
+                continue
+            if w.kind == "cylinder":
+                reach = w.radius
+            else:
+                axis = np.asarray(w.axis, float) / np.linalg.norm(w.axis)
+                top = w.z_max if math.isfinite(w.z_max) else float(
+                    ((p.position - np.asarray(w.point, float)) @ axis + p.radius).max())
+                reach = max(top, w.z_min) * math.tan(w.half_angle)
+            if not reach > 0:
+                raise InputError("walls.cone.z_max", f"{w.z_max} (no grain reaches the cone)",
+                                 "an upper end above the apex, or set walls.cone.facets")
+            self.wall_array[k, 10] = hc.revolved_facets(reach, tolerance)
 
     def _rebuild(self):
         p = self.particles
@@ -579,7 +609,7 @@ class DEM:
                              g.counts, g.vertices, g.normals, g.offsets, self.start, self.nbr, self.hist, self.box_len,
                              self.periodic, self.prm, self.wall_array, self.wprm, self.whist, dt, self.force,
                              self.torque, self.energy, self.stats_arr, b.faces, b.counts, b.tags, b.cap, b.angle,
-                             np.zeros((self.nbr.size, hc.OUT_WIDTH)), np.zeros((p.count, 3)))
+                             b.runs, np.zeros((self.nbr.size, hc.OUT_WIDTH)), np.zeros((p.count, 3)))
 
     def reset(self):
         """Rebuild the neighbour list and forces after the positions were replaced from outside
@@ -720,7 +750,7 @@ class DEM:
                 self.gravity, ext_a, ext_w, self.drag, self.force, self.torque,
                 self.box_lo, self.box_len, self.periodic, self.skin, self.max_radius, self.start, self.nbr, self.hist,
                 self.pos_ref, self.wall_array, self.wprm, self.whist, self.prm, self.energy, self.stats_arr, b.faces,
-                b.counts, b.tags, b.cap, b.angle)
+                b.counts, b.tags, b.cap, b.angle, b.runs)
         elif self.polygons:
             self.start, self.nbr, self.hist = _advance_polygons(
                 int(nsteps), float(dt), p.position, p.velocity, p.omega, self.theta, p.radius, p.inner_radius,
@@ -820,7 +850,8 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
 
 def _check_polyhedron_contacts(material: ct.ContactMaterial, walls) -> None:
     """What the polyhedron contact supports: the volume laws (linear on the mean depth, the
-    report's overlap-volume), sliding friction and plane walls without a hole."""
+    report's overlap-volume), sliding friction, plane walls without a hole, cylinders holding
+    the grains and cones (hoppers)."""
     if material.model not in ("linear", "overlap-volume"):
         raise InputError("contacts.model", f"{material.model} with polyhedra",
                          "linear (on the mean depth V / A_c) or overlap-volume for polyhedra")
@@ -831,9 +862,13 @@ def _check_polyhedron_contacts(material: ct.ContactMaterial, walls) -> None:
         raise InputError("contacts.lubrication", "the lubrication correction is written for spheres",
                          "false for polyhedra")
     for w in walls:
-        if not (w.kind == "plane" and w.hole_radius == 0):
-            raise InputError("walls.kind", f"{w.kind} (hole radius {w.hole_radius}) with polyhedra",
-                             "plane walls without a hole, for polyhedra")
+        if not ((w.kind == "plane" and w.hole_radius == 0) or (w.kind == "cylinder" and w.inside)
+                or w.kind == "cone"):
+            what = {"plane": f"plane with a hole (radius {w.hole_radius})", "cylinder": "cylinder with the grains "
+                    "outside (a post)"}.get(w.kind, w.kind)
+            raise InputError("walls.kind", f"{what} with polyhedra",
+                             "plane walls without a hole, cylinders holding the grains (inside) and cones, "
+                             "for polyhedra")
         if w.material is not None and w.material.model not in ("linear", "overlap-volume"):
             raise InputError("walls.material.model", f"{w.material.model} with polyhedra", "linear or overlap-volume")
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..errors import InputError
+from ..errors import InputError, SimulationError
 from . import contacts as ct
 
 
@@ -481,11 +481,13 @@ def polyhedron_deposition(shape: str, diameter, count: int | None, lateral, fric
                           restitution: float = 0.3, density: float = 2500.0, gravity: float = 9.81,
                           terminal_velocity: float = 0.1, stiffness: float | None = None, points: int = 12,
                           rng=None, settle_ratio: float = 1e-6, max_time: float | None = None,
-                          progress: bool = False) -> dict:
+                          progress: bool = False, container: str = "box") -> dict:
     """Pour ``count`` convex polyhedral grains (``polyhedron_grain``: equivalent diameter
     ``diameter``, or one diameter per grain, e.g. drawn from a gradation curve, with ``count``
     None; irregular grains each their own hull) onto a flat floor at z = 0 in a box
-    periodic in x and y (``lateral`` lengths) and let them settle by the polyhedron DEM
+    periodic in x and y (``lateral`` lengths), or with ``container`` "cylinder" into a round
+    column of diameter ``lateral[0]`` about the z axis (a permeameter's mould: a cylinder wall,
+    :func:`~damcrack.grains.polyhedron_contacts.revolved_overlap`), and let them settle by the polyhedron DEM
     (:mod:`.polyhedron_contacts`, linear law on the mean depth, Coulomb ``friction`` on grains and
     floor). As :func:`gravity_deposition`: the grains start at random orientations in a loose
     column (their circumscribed spheres at a 30 % fraction) and fall through a still fluid (a
@@ -514,6 +516,13 @@ def polyhedron_deposition(shape: str, diameter, count: int | None, lateral, fric
         raise InputError("deposition.diameter", f"{sizes.min()}", "> 0 m")
     diameter = float(sizes[0]) if np.all(sizes == sizes[0]) else float(sizes.mean())
     lateral = np.atleast_1d(np.asarray(lateral, float))
+    if container not in ("box", "cylinder"):
+        raise InputError("deposition.container", container, "box (periodic sides) or cylinder")
+    round_column = container == "cylinder"
+    if round_column:
+        if lateral.size < 1 or not lateral[0] > 0:
+            raise InputError("deposition.lateral", f"{lateral}", "the column's diameter, > 0 m")
+        lateral = np.array([lateral[0], lateral[0]])
     if lateral.size < 2 or (lateral[:2] <= 0).any():
         raise InputError("deposition.lateral", f"{lateral}", "2 positive lengths [m]")
     if not terminal_velocity > 0:
@@ -529,14 +538,35 @@ def polyhedron_deposition(shape: str, diameter, count: int | None, lateral, fric
 
     props = [polyhedron_properties(v) for v in corners]
     circum = np.array([pr["circumradius"] for pr in props])
-    area = float(lateral[0] * lateral[1])
-    column = 4.0 / 3.0 * math.pi * float((circum**3).sum()) / (0.3 * area)
-    lengths = np.array([lateral[0], lateral[1], max(column, 4 * circum.max())])
-    loose = random_packing(circum, lengths, periodic=(True, True, False), rng=rng, overlap_tolerance=1e-4)
-    order = np.argsort(loose.radius, kind="stable")  # random_packing sorts spatially: keep each hull with its sphere
-    radius_order = np.argsort(circum, kind="stable")
-    pos = np.empty((count, 3))
-    pos[radius_order] = loose.position[order]
+    if round_column:
+        R = 0.5 * float(lateral[0])
+        r_max = float(circum.max())
+        if not R > 2.0 * r_max:
+            raise InputError("deposition.lateral", f"a column {2 * R:g} m across for grains of circumradius "
+                             f"{r_max:g} m", "a diameter > 4 circumradii")
+        area = math.pi * R * R
+        # the loose start: spheres of the largest circumradius at random in the square about the
+        # column, those inside it kept, the lowest ``count`` taken
+        spare = int(math.ceil(1.3 * count * 4.0 / math.pi * (R / (R - r_max)) ** 2)) + 8
+        column = 4.0 / 3.0 * math.pi * r_max**3 * spare / (0.3 * 4.0 * R * R)
+        lengths = np.array([2 * R, 2 * R, max(column, 4 * r_max)])
+        loose = random_packing(np.full(spare, r_max), lengths, periodic=(False, False, False), lo=(-R, -R, 0.0),
+                               rng=rng, overlap_tolerance=1e-4)
+        inside = np.flatnonzero(np.hypot(loose.position[:, 0], loose.position[:, 1]) < R - r_max)
+        if inside.size < count:
+            raise SimulationError(f"deposition: the loose start found room for {inside.size} of {count} grains in "
+                                  "the column")
+        pos = loose.position[inside[np.argsort(loose.position[inside, 2], kind="stable")[:count]]]
+        pos = pos[rng.permutation(count)]
+    else:
+        area = float(lateral[0] * lateral[1])
+        column = 4.0 / 3.0 * math.pi * float((circum**3).sum()) / (0.3 * area)
+        lengths = np.array([lateral[0], lateral[1], max(column, 4 * circum.max())])
+        loose = random_packing(circum, lengths, periodic=(True, True, False), rng=rng, overlap_tolerance=1e-4)
+        order = np.argsort(loose.radius, kind="stable")  # random_packing sorts spatially: keep each hull with its sphere
+        radius_order = np.argsort(circum, kind="stable")
+        pos = np.empty((count, 3))
+        pos[radius_order] = loose.position[order]
     q = rng.normal(size=(count, 4))
     grains = Particles.polyhedra(pos, corners, density, orientation=q, properties=props)
     # each hull's centroid was put at its sphere's centre (the hull lies within the circumradius)
@@ -549,9 +579,13 @@ def polyhedron_deposition(shape: str, diameter, count: int | None, lateral, fric
         stiffness = max(k_static, k_impact)
     material = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution,
                                   friction=friction)
-    box = DomainBox((0.0, 0.0, 0.0), tuple(lengths), (True, True, False))
-    dem = DEM(grains, material, walls=[ct.Wall("plane", point=(0, 0, 0), normal=(0, 0, 1))], box=box,
-              gravity=(0.0, 0.0, -gravity), drag=drag)
+    walls = [ct.Wall("plane", point=(0, 0, 0), normal=(0, 0, 1))]
+    if round_column:
+        box = DomainBox((-R, -R, 0.0), tuple(lengths), (False, False, False))
+        walls.append(ct.Wall("cylinder", point=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), radius=R, inside=True))
+    else:
+        box = DomainBox((0.0, 0.0, 0.0), tuple(lengths), (True, True, False))
+    dem = DEM(grains, material, walls=walls, box=box, gravity=(0.0, 0.0, -gravity), drag=drag)
     fall = lengths[2] / terminal_velocity
     threshold = settle_ratio * float(mass.mean()) * gravity * diameter * count
     _settle_pour(dem, fall, threshold, max_time, progress)
@@ -568,16 +602,44 @@ def polyhedron_deposition(shape: str, diameter, count: int | None, lateral, fric
     out_lengths = lengths.copy()
     out_lengths[2] = top
     info.update(particles=grains, geometry=geo, lengths=out_lengths, solid_fraction=solid, porosity=1.0 - solid,
-                shape=shape, diameter=diameter, count=count, friction=friction, bulk_slab=(lo, hi))
+                shape=shape, diameter=diameter, count=count, friction=friction, bulk_slab=(lo, hi),
+                container=container, cross_section=area)
+    if round_column:
+        info["column_diameter"] = 2 * R
+        info["radial_profile"] = polyhedron_radial_profile(geo, R, lo, hi, dem.wall_array[1, 10])
     return info
 
 
-def polyhedron_porosity_profile(geometry, lengths, axis: int = 2, bins: int = 100):
+def polyhedron_radial_profile(geometry, radius: float, z_lo: float, z_hi: float, facets: int, bins: int = 40):
+    """Porosity of a round column of polyhedra in rings about the z axis, between heights z_lo and
+    z_hi: the solid beyond each ring radius is the grains' part outside a cylinder of that radius
+    (:func:`~damcrack.grains.polyhedron_contacts.revolved_overlap`, the cylinder as its prism of
+    ``facets`` sides, exact for the prism), clipped to the slab by two planes. Returns (ring
+    centres [m], porosity)."""
+    from . import contacts as ct
+    from . import polyhedron_contacts as hc
+
+    edges = np.linspace(0.0, radius, bins + 1)
+    beyond = hc.solid_beyond_radii(geometry.vertices, geometry.n_vertices, geometry.loops, geometry.counts,
+                                   geometry.n_planes, geometry.position, geometry.scale, edges[1:], float(z_lo),
+                                   float(z_hi), int(facets), geometry.clip.faces[0], geometry.clip.counts[0],
+                                   geometry.clip.tags[0], geometry.clip.cap[0], geometry.clip.angle[0],
+                                   geometry.clip.runs[0], ct.WALL_WIDTH)
+    below = geometry.volumes_below(np.array([z_lo, z_hi]))
+    total = float(below[1] - below[0])
+    inside = np.concatenate([[0.0], total - beyond])  # the solid within each edge radius
+    ring = np.pi * np.diff(edges**2) * (z_hi - z_lo)
+    return 0.5 * (edges[1:] + edges[:-1]), 1.0 - np.diff(inside) / ring
+
+
+def polyhedron_porosity_profile(geometry, lengths, axis: int = 2, bins: int = 100, cross_section=None):
     """Slab porosity of polyhedra along ``axis`` (exact volumes between slab planes), over the
-    box ``[0, lengths]``: (slab centres, porosity)."""
+    box ``[0, lengths]`` (``cross_section`` [m^2]: the slabs' area, default the box's):
+    (slab centres, porosity)."""
     edges = np.linspace(0.0, float(lengths[axis]), bins + 1)
     below = geometry.volumes_below(edges, axis)
-    cross = float(np.prod([lengths[a] for a in range(3) if a != axis]))
+    cross = float(np.prod([lengths[a] for a in range(3) if a != axis])) if cross_section is None else float(
+        cross_section)
     solid = np.diff(below) / (cross * np.diff(edges))
     return 0.5 * (edges[1:] + edges[:-1]), 1.0 - solid
 
@@ -613,27 +675,42 @@ def write_polyhedron_packing(out, result: dict, bins: int = 100) -> dict:
     lines = ["x_m,y_m,z_m,qw,qx,qy,qz,equivalent_diameter_m"]
     lines += [",".join(f"{x:.9e}" for x in (*p.position[i], *p.orientation[i], d_eq[i])) for i in range(p.count)]
     files["csv"] = str(write_text(out / "grains.csv", "\n".join(lines) + "\n"))
-    z, eps = polyhedron_porosity_profile(geo, result["lengths"], 2, bins)
+    z, eps = polyhedron_porosity_profile(geo, result["lengths"], 2, bins, result.get("cross_section"))
     prof = ["position_m,porosity"] + [f"{a:.9e},{b:.6f}" for a, b in zip(z, eps)]
     files["profile_csv"] = str(write_text(out / "porosity_profile.csv", "\n".join(prof) + "\n"))
+    radial = result.get("radial_profile")
+    if radial is not None:
+        rows = ["radius_m,porosity"] + [f"{a:.9e},{b:.6f}" for a, b in zip(*radial)]
+        files["radial_csv"] = str(write_text(out / "radial_porosity.csv", "\n".join(rows) + "\n"))
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(4, 5))
+    fig, axes = plt.subplots(1, 2 if radial is not None else 1, figsize=(8 if radial is not None else 4, 5),
+                             squeeze=False)
+    ax = axes[0, 0]
     ax.plot(eps, z * 1e3, "-k", lw=1)
     for zb in result["bulk_slab"]:
         ax.axhline(zb * 1e3, color="0.6", lw=0.8, ls="--")
     ax.set_xlabel("porosity (slab average)")
     ax.set_ylabel("z [mm]")
     ax.set_xlim(0, 1)
-    ax.set_title(f"{p.count} {result['shape']} grains, bulk porosity {result['porosity']:.3f}")
+    ax.set_title(f"{p.count} {result['shape']} grains, bulk porosity {result['porosity']:.3f}", fontsize=9)
+    if radial is not None:
+        ax = axes[0, 1]
+        ax.plot(radial[0] * 1e3, radial[1], "-k", lw=1)
+        ax.set_xlabel("distance from the column's axis [mm]")
+        ax.set_ylabel("porosity (ring average, bulk slab)")
+        ax.set_ylim(0, 1)
+        ax.set_title(f"column {result['column_diameter'] * 1e3:.3g} mm across", fontsize=9)
     fig.tight_layout()
     files["profile_png"] = str(save_figure(out / "porosity_profile.png", fig))
     keys = ("shape", "count", "diameter", "friction", "porosity", "solid_fraction", "steps", "time", "dt",
-            "kinetic_energy", "settled", "worst_overlap", "final_overlap", "stiffness", "top")
+            "kinetic_energy", "settled", "worst_overlap", "final_overlap", "stiffness", "top", "container")
     summary = {k: result[k] for k in keys}
+    if radial is not None:
+        summary["column_diameter_m"] = result["column_diameter"]
     summary.update(box_m=[float(x) for x in result["lengths"]], bulk_slab_m=list(result["bulk_slab"]), files=files)
     files["json"] = str(out / "packing.json")
     write_json(out / "packing.json", summary)

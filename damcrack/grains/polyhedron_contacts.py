@@ -31,7 +31,13 @@ the centroid, this law is not derived from a potential: an elastic frictionless 
 give back exactly the energy it took (docs/dem.md gives the measured amounts).
 
 Plane walls (without a hole) act on the part of the polyhedron beyond the plane: the clip by the
-one plane, with the same n, A_c and centroid (n is then the wall's normal).
+one plane, with the same n, A_c and centroid (n is then the wall's normal). A cylinder holding the
+grains and a cone (a hopper, its solid outside it between its axial ends) act as the regular
+prism or pyramid of M facets tangent to the surface (:func:`revolved_overlap`): the solid outside
+it is cut into M wedges about the axis, each the region beyond one facet, and the grain's part in
+each wedge it reaches is a clip by at most five planes. M is chosen so that the polygon's corners
+lie within 1e-3 of a grain's inscribed radius of the circle, so the curvature that makes a cube
+rest on two edges in a cylinder is kept (a tangent plane at the contact would seat it on a face).
 """
 
 from __future__ import annotations
@@ -193,6 +199,19 @@ class Geometry:
         return r[0], np.array(r[1:4]), np.array(r[4:7]), np.array(r[7:10])
 
 
+    def curved_wall(self, i: int, packed_walls, w: int):
+        """The contacts of polyhedron i with the cylinder or cone ``packed_walls[w]`` (the packed
+        wall rows, the facet count in column 10) at the last update: one row each of V, centroid
+        (3), S_A (3), S_B (3), fallback normal (3) and azimuth (:func:`revolved_overlap`)."""
+        b = self.clip
+        c = self.position[i]
+        n = revolved_overlap(np.ascontiguousarray(packed_walls, float), int(w), self.vertices, self.n_vertices,
+                             self.loops, self.counts, self.n_planes, i, float(c[0]), float(c[1]), float(c[2]),
+                             float(self.scale[i]), 1e-12 * float(self.scale[i]), b.faces[0], b.counts[0], b.tags[0],
+                             b.cap[0], b.angle[0], b.runs[0])
+        return b.runs[0, :n, :14].copy()
+
+
 class ClipBuffers:
     """Scratch arrays of the clipping (two face sets, ping-ponged, and the cap), sized for the
     largest pair: faces <= F_A + F_B, a face's corners <= its own + F_B, a cap's <= the faces;
@@ -211,6 +230,8 @@ class ClipBuffers:
         # the corners' signed distances to the clipping plane, one row per face, and the cap's
         # sort keys in the last row
         self.angle = np.zeros((t, mf + 1, mv))
+        # a curved wall's separate contacts with one grain (revolved_overlap)
+        self.runs = np.zeros((t, WALL_RUNS, RUN_WIDTH))
 
 
 @njit(cache=True)
@@ -498,6 +519,277 @@ def plane_overlap(wv, loops, counts, nplanes, i, nx, ny, nz, d, tol, F, C, T, ca
 
 
 @njit(cache=True, inline="always")
+def _wedge_plane(q, wx, wy, wz, ux, uy, uz, mx, my, mz, gamma, tlx, tly, tlz, thx, thy, thz, z_lo, z_hi):
+    """Clipping plane q of a revolved wall's wedge (normal, offset, active), the kept side n . x
+    <= d being the wall's solid: 0 the facet (m . (x - o) <= gamma), 1 and 2 the wedge's sides
+    (planes through the axis, t_lo . (x - o) >= 0 and t_hi . (x - o) <= 0), 3 and 4 the wall's
+    axial ends (u . (x - o) >= z_lo, <= z_hi; inactive when infinite)."""
+    if q == 0:
+        return mx, my, mz, gamma + mx * wx + my * wy + mz * wz, True
+    if q == 1:
+        return -tlx, -tly, -tlz, -(tlx * wx + tly * wy + tlz * wz), True
+    if q == 2:
+        return thx, thy, thz, thx * wx + thy * wy + thz * wz, True
+    if q == 3:
+        return -ux, -uy, -uz, -(z_lo + ux * wx + uy * wy + uz * wz), z_lo > -1e299
+    return ux, uy, uz, z_hi + ux * wx + uy * wy + uz * wz, z_hi < 1e299
+
+
+@njit(cache=True, inline="always")
+def revolved_frame(ux, uy, uz):
+    """Two unit vectors e1, e2 completing the wall's axis u to a right-handed frame (e1, e2, u):
+    azimuth 0 lies along e1 (the same frame for every particle and step)."""
+    if abs(uz) < 0.9:
+        ax, ay, az = uy, -ux, 0.0  # u x z
+    else:
+        ax, ay, az = 0.0, uz, -uy  # u x x
+    s = math.sqrt(ax * ax + ay * ay + az * az)
+    ax /= s
+    ay /= s
+    az /= s
+    return ax, ay, az, uy * az - uz * ay, uz * ax - ux * az, ux * ay - uy * ax
+
+
+# contacts one polyhedron may make with one curved wall (separate pieces of its overlap, e.g. a
+# cube's two edges in a cylinder or four corners in a cone): history rows per (particle, wall)
+WALL_RUNS = 6
+# a run's row in the scratch ``runs``: V, V c (3), S_A (3), S_B (3), fallback normal (3),
+# azimuth, history slot
+RUN_WIDTH = 15
+FREE_SLOT = 1e9  # a wall history row's azimuth when no contact holds it
+
+
+@njit(cache=True)
+def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reach, tol, F, C, T, cap, ang, runs):
+    """Parts of polyhedron i (centroid c, circumradius ``reach``) in the solid of curved wall w (a
+    row of the packed walls; its facet count M in column 10): a cylinder holding the grains (the
+    solid rho > R about the axis; only between the axial distances in columns 11 and 12 if they
+    are in order) or a cone (apex o, axis u into it, half-angle a; the solid
+    outside it between the axial distances z_min and z_max, so its ends are rims). The surface
+    is taken as the regular M-sided prism or pyramid tangent to it along M lines at azimuths
+    phi_k = 2 pi k / M: facet k's plane is m_k . (x - o) = gamma with m_k = alpha u + beta
+    e_rho(phi_k) (cylinder: alpha 0, beta -1, gamma -R; cone: alpha sin a, beta -cos a, gamma 0),
+    and the wall's solid outside the prism or pyramid is the union of the M wedges
+    |phi - phi_k| <= pi / M beyond facet k. The grain's part in each wedge that its circumscribed
+    ball reaches is its clip by the wedge's (up to) five planes: exact for the polyhedral
+    surface. Wedges in a row that hold overlap are one contact (the faces on their common sides
+    cancel in the sum); a wedge without overlap between them separates two contacts (a cube
+    face-on in a cylinder rests on two edges, with two normals). Writes each contact's row of
+    ``runs`` (RUN_WIDTH: V, centroid (3), S_A (3), S_B (3), the normal m at its azimuth as the
+    fallback of a grain wholly in the solid, its azimuth) and returns their count (at most
+    WALL_RUNS; more are added into the last)."""
+    kind = int(walls[w, 0])
+    ox = walls[w, 1]
+    oy = walls[w, 2]
+    oz = walls[w, 3]
+    ux = walls[w, 4]
+    uy = walls[w, 5]
+    uz = walls[w, 6]
+    m_facets = int(walls[w, 10])
+    if kind == ct.CYLINDER:
+        alpha = 0.0
+        beta = -1.0
+        gamma = -walls[w, 7]
+        z_lo = -1e300
+        z_hi = 1e300
+        if walls[w, 11] < walls[w, 12]:  # a length of the cylinder only (the radial porosity's rings)
+            z_lo = walls[w, 11]
+            z_hi = walls[w, 12]
+    else:
+        alpha = math.sin(walls[w, 7])
+        beta = -math.cos(walls[w, 7])
+        gamma = 0.0
+        z_lo = walls[w, 8]
+        z_hi = walls[w, 9]
+    e1x, e1y, e1z, e2x, e2y, e2z = revolved_frame(ux, uy, uz)
+    rx = cx - ox
+    ry = cy - oy
+    rz = cz - oz
+    zc = rx * ux + ry * uy + rz * uz
+    x1 = rx * e1x + ry * e1y + rz * e1z
+    x2 = rx * e2x + ry * e2y + rz * e2z
+    rho = math.sqrt(x1 * x1 + x2 * x2)
+    phi_c = math.atan2(x2, x1)
+    if zc + reach <= z_lo or zc - reach >= z_hi:
+        return 0
+    # the ball reaches beyond facet k only if alpha zc + beta rho cos(phi_k - phi_c) - gamma < reach
+    # (beta < 0): cos(phi_k - phi_c) > q
+    lim = alpha * zc - gamma - reach
+    span = -beta * rho
+    dphi = 2.0 * math.pi / m_facets
+    if span <= 0.0:
+        if lim >= 0.0:
+            return 0
+        k_first = 0
+        k_count = m_facets
+    else:
+        q = lim / span
+        if q >= 1.0:
+            return 0
+        if q <= -1.0:
+            k_first = 0
+            k_count = m_facets
+        else:
+            theta = math.acos(q)
+            k_first = int(math.ceil((phi_c - theta) / dphi))
+            k_count = min(int(math.floor((phi_c + theta) / dphi)) - k_first + 1, m_facets)
+    nruns = 0
+    open_run = False
+    first_open = False  # the first wedge of the range holds overlap (a wrap-around join)
+    for kk in range(k_count):
+        k = (k_first + kk) % m_facets
+        phi = k * dphi
+        c = math.cos(phi)
+        s = math.sin(phi)
+        mx = alpha * ux + beta * (c * e1x + s * e2x)
+        my = alpha * uy + beta * (c * e1y + s * e2y)
+        mz = alpha * uz + beta * (c * e1z + s * e2z)
+        # no corner beyond the facet's plane: nothing in this wedge (the cheap test first)
+        dk = gamma + mx * ox + my * oy + mz * oz
+        beyond = False
+        for corner in range(nvert[i]):
+            if mx * wv[i, corner, 0] + my * wv[i, corner, 1] + mz * wv[i, corner, 2] < dk:
+                beyond = True
+                break
+        if not beyond:
+            open_run = False
+            continue
+        # the wedge's sides: e_phi at phi_k -+ pi / M
+        cl = math.cos(phi - 0.5 * dphi)
+        sl = math.sin(phi - 0.5 * dphi)
+        ch = math.cos(phi + 0.5 * dphi)
+        sh = math.sin(phi + 0.5 * dphi)
+        tlx = -sl * e1x + cl * e2x
+        tly = -sl * e1y + cl * e2y
+        tlz = -sl * e1z + cl * e2z
+        thx = -sh * e1x + ch * e2x
+        thy = -sh * e1y + ch * e2y
+        thz = -sh * e1z + ch * e2z
+        nf = nplanes[i]
+        _load_faces(F, C, T, wv, loops, counts, i, nf)
+        src = 0
+        v = 0.0
+        empty = False
+        for q in range(5):
+            nx, ny, nz, d, active = _wedge_plane(q, ox, oy, oz, ux, uy, uz, mx, my, mz, gamma, tlx, tly, tlz, thx,
+                                                 thy, thz, z_lo, z_hi)
+            if not active:
+                continue
+            h = nx * cx + ny * cy + nz * cz
+            if h + reach <= d:
+                continue  # the ball wholly on the solid's side of this plane: no cut
+            if h - reach >= d:
+                empty = True  # wholly beyond it: nothing of the grain in this wedge
+                break
+            got = _clip_faces(F, C, T, src, nf, nx, ny, nz, d, -1, cap, ang, tol)
+            if got == 0:
+                empty = True
+                break
+            if got > 0:
+                nf = got
+                src = 1 - src
+        if not empty:
+            v, px, py, pz, a1, a2, a3, b1, b2, b3 = _measure(F, C, T, src, nf)
+        if v <= 0.0:
+            open_run = False
+            continue
+        if not open_run:
+            if nruns < WALL_RUNS:
+                nruns += 1
+                for col in range(10):
+                    runs[nruns - 1, col] = 0.0
+            open_run = True
+            if kk == 0:
+                first_open = True
+        r = nruns - 1
+        runs[r, 0] += v
+        runs[r, 1] += v * px
+        runs[r, 2] += v * py
+        runs[r, 3] += v * pz
+        runs[r, 4] += a1
+        runs[r, 5] += a2
+        runs[r, 6] += a3
+        runs[r, 7] += b1
+        runs[r, 8] += b2
+        runs[r, 9] += b3
+    if open_run and first_open and k_count == m_facets and nruns > 1:
+        # the range is the whole circle and the last run runs on into the first: one contact
+        r = nruns - 1
+        for col in range(10):
+            runs[0, col] += runs[r, col]
+        nruns -= 1
+    for r in range(nruns):
+        v = runs[r, 0]
+        px = runs[r, 1] / v
+        py = runs[r, 2] / v
+        pz = runs[r, 3] / v
+        runs[r, 1] = px
+        runs[r, 2] = py
+        runs[r, 3] = pz
+        phi = math.atan2((px - ox) * e2x + (py - oy) * e2y + (pz - oz) * e2z,
+                         (px - ox) * e1x + (py - oy) * e1y + (pz - oz) * e1z)
+        c = math.cos(phi)
+        s = math.sin(phi)
+        runs[r, 10] = alpha * ux + beta * (c * e1x + s * e2x)
+        runs[r, 11] = alpha * uy + beta * (c * e1y + s * e2y)
+        runs[r, 12] = alpha * uz + beta * (c * e1z + s * e2z)
+        runs[r, 13] = phi
+    return nruns
+
+
+@njit(cache=True)
+def match_wall_slots(runs, nruns, whist, base, tolerance):
+    """Give each contact of a particle with a curved wall (rows of ``runs``) its history row:
+    the free row base + s whose last azimuth (column 3) is nearest its own within
+    ``tolerance`` [rad] keeps its slip; a new contact gets a cleared free row; rows no contact
+    holds are cleared and freed. The slot goes to runs[:, 14] and the azimuth to the row."""
+    taken = 0
+    for r in range(nruns):
+        best = -1
+        bd = tolerance
+        for s in range(WALL_RUNS):
+            ph = whist[base + s, 3]
+            if (taken >> s) & 1 or ph > 0.5 * FREE_SLOT:
+                continue
+            x = runs[r, 13] - ph
+            dd = abs(x - 2.0 * math.pi * round(x / (2.0 * math.pi)))
+            if dd <= bd:
+                bd = dd
+                best = s
+        if best >= 0:
+            taken |= 1 << best
+        runs[r, 14] = best
+    for r in range(nruns):
+        if runs[r, 14] < 0:
+            for s in range(WALL_RUNS):
+                if not (taken >> s) & 1:
+                    taken |= 1 << s
+                    runs[r, 14] = s
+                    whist[base + s, 0] = whist[base + s, 1] = whist[base + s, 2] = 0.0
+                    break
+        whist[base + int(runs[r, 14]), 3] = runs[r, 13]
+    for s in range(WALL_RUNS):
+        if not (taken >> s) & 1:
+            whist[base + s, 0] = whist[base + s, 1] = whist[base + s, 2] = 0.0
+            whist[base + s, 3] = FREE_SLOT
+
+
+# the facets' normals lie within pi / M of the surface's: at least this many facets keep that
+# within 0.25 degrees (the friction of a grain held across a groove depends on those angles)
+MIN_FACETS = 720
+
+
+def revolved_facets(radius: float, tolerance: float) -> int:
+    """Facet count M of the regular prism or pyramid standing for a curved wall of (largest)
+    radius ``radius``: the smallest multiple of 4, and at least MIN_FACETS, for which the
+    tangent polygon's corners lie within ``tolerance`` of the circle,
+    R (1 / cos(pi / M) - 1) <= tolerance."""
+    c = 1.0 / (1.0 + tolerance / radius)
+    m = math.pi / math.acos(c)
+    return max(MIN_FACETS, int(4 * math.ceil(m / 4.0 - 1e-9)))
+
+
+@njit(cache=True, inline="always")
 def _separates(wv, nvert, wn, wd, a, b, f, sx, sy, sz):
     """Whether face f of polyhedron b (its image shifted by s) has every corner of a strictly
     outside (a separating plane)."""
@@ -662,16 +954,45 @@ def _pair_row(i, pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, count
 
 
 @njit(cache=True, inline="always")
+def _wall_contact(i, h, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, vol, cx, cy, cz, sax, say,
+                  saz, sbx, sby, sbz, nx, ny, nz):
+    """One wall contact of particle i (overlap V, centroid c, vector areas, fallback normal n;
+    history row h), added to its force, torque and wout row."""
+    mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, nx, ny, nz)
+    rix = cx - pos[i, 0]
+    riy = cy - pos[i, 1]
+    riz = cz - pos[i, 2]
+    fx, fy, fz, fn, ep, delta = volume_force(wprm[w], vol, area, mx, my, mz, rix, riy, riz, 0.0, 0.0, 0.0,
+                                             vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1],
+                                             omega[i, 2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, mass[i], whist, h, dt)
+    _apply(force, torque, i, fx, fy, fz, rix, riy, riz, 1.0)
+    wout[i, 0] += 1.0
+    wout[i, 1] += ep
+    wout[i, 2] = max(wout[i, 2], delta)
+
+
+@njit(cache=True, inline="always")
 def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt, force,
-              torque, wout, F, C, T, cap, ang):
-    """The plane walls' contacts of free particle i, added to its force and torque (only i's
-    rows are written: the rows of different particles may run at once). wout[i]: (contacts,
-    elastic energy, largest mean depth)."""
+              torque, wout, F, C, T, cap, ang, runs):
+    """The walls' contacts of free particle i (planes, and cylinders and cones by
+    :func:`revolved_overlap`, one contact per separate piece), added to its force and torque
+    (only i's rows are written: the rows of different particles may run at once). ``whist``:
+    WALL_RUNS rows per (particle, wall), the slip and (curved walls) the contact's azimuth.
+    wout[i]: (contacts, elastic energy, largest mean depth)."""
     nw = walls.shape[0]
     tol = 1e-12 * radius[i]
     wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
     for w in range(nw):
-        h = i * nw + w
+        base = (i * nw + w) * WALL_RUNS
+        if int(walls[w, 0]) != ct.PLANE:  # a cylinder or a cone, as its prism or pyramid
+            nruns = revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2],
+                                     radius[i], tol, F, C, T, cap, ang, runs)
+            match_wall_slots(runs, nruns, whist, base, 6.0 * math.pi / walls[w, 10])
+            for r in range(nruns):
+                _wall_contact(i, base + int(runs[r, 14]), pos, vel, omega, mass, wprm, w, whist, dt, force, torque,
+                              wout, runs[r, 0], runs[r, 1], runs[r, 2], runs[r, 3], runs[r, 4], runs[r, 5],
+                              runs[r, 6], runs[r, 7], runs[r, 8], runs[r, 9], runs[r, 10], runs[r, 11], runs[r, 12])
+            continue
         nx = walls[w, 4]
         ny = walls[w, 5]
         nz = walls[w, 6]
@@ -681,24 +1002,15 @@ def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, w
             for m in range(nvert[i]):
                 lowest = min(lowest, nx * wv[i, m, 0] + ny * wv[i, m, 1] + nz * wv[i, m, 2] - d)
         if lowest >= 0.0:  # every corner on the grains' side: no overlap
-            whist[h, 0] = whist[h, 1] = whist[h, 2] = 0.0
+            whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
             continue
         vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = plane_overlap(wv, loops, counts, nplanes, i, nx, ny, nz, d,
                                                                       tol, F, C, T, cap, ang)
         if vol <= 0.0:
-            whist[h, 0] = whist[h, 1] = whist[h, 2] = 0.0
+            whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
             continue
-        mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, nx, ny, nz)
-        rix = cx - pos[i, 0]
-        riy = cy - pos[i, 1]
-        riz = cz - pos[i, 2]
-        fx, fy, fz, fn, ep, delta = volume_force(wprm[w], vol, area, mx, my, mz, rix, riy, riz, 0.0, 0.0, 0.0,
-                                                 vel[i, 0], vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1],
-                                                 omega[i, 2], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, mass[i], whist, h, dt)
-        _apply(force, torque, i, fx, fy, fz, rix, riy, riz, 1.0)
-        wout[i, 0] += 1.0
-        wout[i, 1] += ep
-        wout[i, 2] = max(wout[i, 2], delta)
+        _wall_contact(i, base, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, vol, cx, cy, cz, sax,
+                      say, saz, sbx, sby, sbz, nx, ny, nz)
 
 
 @njit(cache=True, parallel=True)
@@ -712,20 +1024,20 @@ def _rows_parallel(pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, cou
 
 @njit(cache=True, parallel=True)
 def _walls_parallel(pos, vel, omega, radius, mass, fixed, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt,
-                    force, torque, wout, F, C, T, cap, ang):
+                    force, torque, wout, F, C, T, cap, ang, runs):
     for i in prange(pos.shape[0]):
         if fixed[i]:
             wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
             continue
         t = get_thread_id()
         _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt, force,
-                  torque, wout, F[t], C[t], T[t], cap[t], ang[t])
+                  torque, wout, F[t], C[t], T[t], cap[t], ang[t], runs[t])
 
 
 @njit(cache=True)
 def polyhedron_forces(pos, vel, omega, radius, inner, mass, inv_mass, fixed, orientation, bv, nvert, bplanes, nplanes,
                       loops, counts, wv, wn, wd, start, nbr, hist, lengths, periodic, prm, walls, wprm, whist, dt,
-                      force, torque, energy, stats, F, C, T, cap, ang, out, wout):
+                      force, torque, energy, stats, F, C, T, cap, ang, runs, out, wout):
     """Contact forces and torques of every listed pair of polyhedra (half list) and of every free
     polyhedron with every plane wall, at the current positions and orientations (world geometry
     recomputed first). ``hist`` (pairs, 4): the tangential slip and the pair's last separating
@@ -773,14 +1085,14 @@ def polyhedron_forces(pos, vel, omega, radius, inner, mass, inv_mass, fixed, ori
     if walls.shape[0] > 0:
         if n >= PARALLEL_PAIRS and F.shape[0] > 1:
             _walls_parallel(pos, vel, omega, radius, mass, fixed, nvert, nplanes, loops, counts, wv, walls, wprm,
-                            whist, dt, force, torque, wout, F, C, T, cap, ang)
+                            whist, dt, force, torque, wout, F, C, T, cap, ang, runs)
         else:
             for i in range(n):
                 if fixed[i]:
                     wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
                     continue
                 _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt,
-                          force, torque, wout, F[0], C[0], T[0], cap[0], ang[0])
+                          force, torque, wout, F[0], C[0], T[0], cap[0], ang[0], runs[0])
         for i in range(n):
             wall_contacts += int(wout[i, 0])
             epot += wout[i, 1]
@@ -793,6 +1105,31 @@ def polyhedron_forces(pos, vel, omega, radius, inner, mass, inv_mass, fixed, ori
     stats[2] = worst
     if worst > stats[3]:
         stats[3] = worst
+
+
+@njit(cache=True)
+def solid_beyond_radii(wv, nvert, loops, counts, nplanes, pos, scale, radii, z_lo, z_hi, facets, F, C, T, cap, ang,
+                       runs, width):
+    """Solid volume of all polyhedra farther than each of ``radii`` from the z axis between the
+    heights z_lo and z_hi: each body's part in the solid of a cylinder of that radius (its prism
+    of ``facets`` sides) and that length (:func:`revolved_overlap`), for radial porosity
+    profiles. ``width``: the packed wall row's length."""
+    out = np.zeros(radii.shape[0])
+    row = np.zeros((1, width))
+    row[0, 0] = ct.CYLINDER
+    row[0, 6] = 1.0
+    row[0, 8] = 1.0
+    row[0, 10] = facets
+    row[0, 11] = z_lo
+    row[0, 12] = z_hi
+    for e in range(radii.shape[0]):
+        row[0, 7] = radii[e]
+        for i in range(wv.shape[0]):
+            n = revolved_overlap(row, 0, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2],
+                                 scale[i], 1e-12 * scale[i], F, C, T, cap, ang, runs)
+            for r in range(n):
+                out[e] += runs[r, 0]
+    return out
 
 
 @njit(cache=True)

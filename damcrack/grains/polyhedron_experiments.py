@@ -71,6 +71,106 @@ def overlap_against_qhull(pairs: int = 200, points: int = 12, seed: int = 1) -> 
             "empty": empty, "wrong_empty": wrong_empty}
 
 
+def _hull_volume(hs: np.ndarray):
+    """Volume and centroid of the intersection of half-spaces (rows (a, b): a . x + b <= 0), by
+    qhull from the Chebyshev centre (linear programming); (0, 0) when it is empty or flat."""
+    from scipy.optimize import linprog
+    from scipy.spatial import ConvexHull, HalfspaceIntersection
+
+    a, b = hs[:, :3], -hs[:, 3]
+    res = linprog(np.r_[0.0, 0.0, 0.0, -1.0], A_ub=np.column_stack([a, np.linalg.norm(a, axis=1)]), b_ub=b,
+                  bounds=[(None, None)] * 3 + [(0, None)])
+    if res.x is None or res.x[3] <= 1e-12 * max(1.0, float(np.abs(b).max())):
+        return 0.0, np.zeros(3)
+    corners = HalfspaceIntersection(hs, res.x[:3]).intersections
+    hull = ConvexHull(corners)
+    mid = corners.mean(axis=0)
+    tet = corners[hull.simplices] - mid
+    v6 = np.abs(np.einsum("fi,fi->f", tet[:, 0], np.cross(tet[:, 1], tet[:, 2])))
+    return float(hull.volume), mid + (v6[:, None] * tet.sum(axis=1) / 4.0).sum(axis=0) / v6.sum()
+
+
+def curved_walls_against_qhull(kind: str, trials: int = 100, facets: int = 24, points: int = 12, seed: int = 3,
+                               size: float = 1.0e-3) -> dict:
+    """The part of random convex polyhedra (hulls of ``points`` normal points of spread ``size``,
+    random orientations) in the solid of a curved wall, as the DEM computes it
+    (:func:`~damcrack.grains.polyhedron_contacts.revolved_overlap`, summed over its contacts),
+    against qhull. ``kind`` "cylinder" (radius 5 sizes, a random axis and origin, the grains
+    reaching through its surface): the solid is the grain minus its intersection with the
+    prism's M half-spaces; "cone" (apex at the origin, axis z, a random half-angle of 20-60 deg,
+    the wall from 3 to 9 sizes up, the grains across its surface and its rims): the grain's part
+    in the slab minus that inside the pyramid. Returns the largest volume error relative to the
+    grain's volume and to the overlap, the largest centroid error / circumradius, the closure
+    |S_A + S_B| / |S_A|, the overlapping and empty trials (an empty one must give no volume),
+    and how many trials gave 1, 2, ... separate contacts."""
+    rng = np.random.default_rng(seed)
+    worst_g = worst_v = worst_c = worst_s = 0.0
+    overlapping = empty = wrong_empty = 0
+    runs = np.zeros(hc.WALL_RUNS + 1, int)
+    for _ in range(trials):
+        pts = rng.normal(size=(points, 3)) * size
+        q = rng.normal(size=(1, 4))
+        if kind == "cylinder":
+            R = 5.0 * size
+            u = rng.normal(size=3)
+            u /= np.linalg.norm(u)
+            o = rng.normal(size=3) * size
+            wall = ct.Wall("cylinder", point=tuple(o), axis=tuple(u), radius=R, inside=True, facets=facets)
+            e = np.array(hc.revolved_frame(*u)).reshape(2, 3)
+            phi = rng.uniform(0.0, 2.0 * np.pi)
+            pos = (o + (R - size * rng.uniform(-0.5, 1.5)) * (math.cos(phi) * e[0] + math.sin(phi) * e[1])
+                   + 3.0 * size * rng.normal() * u)
+        else:
+            alpha = math.radians(rng.uniform(20.0, 60.0))
+            u, o = np.array([0.0, 0.0, 1.0]), np.zeros(3)
+            z_min, z_max = 3.0 * size, 9.0 * size
+            wall = ct.Wall("cone", point=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), half_angle=alpha, z_min=z_min,
+                           z_max=z_max, facets=facets)
+            e = np.array(hc.revolved_frame(*u)).reshape(2, 3)
+            z, phi = rng.uniform(1.5 * size, 10.5 * size), rng.uniform(0.0, 2.0 * np.pi)
+            pos = z * u + (z * math.tan(alpha) - size * rng.uniform(-0.5, 1.5) / math.cos(alpha)) * (
+                math.cos(phi) * e[0] + math.sin(phi) * e[1])
+        p = Particles.polyhedra(np.array([pos]), [pts], 1000.0, orientation=q)
+        geo = hc.Geometry(p)
+        geo.update(p.position, p.orientation)
+        rows = geo.curved_wall(0, wall.packed()[None, :], 0)
+        runs[len(rows)] += 1
+        vol = float(rows[:, 0].sum())
+        grain = np.column_stack([geo.normals[0, : p.n_planes[0]], -geo.offsets[0, : p.n_planes[0]]])
+        v_grain, _ = _hull_volume(grain)
+        facet = []
+        for k in range(facets):
+            er = math.cos(2 * np.pi * k / facets) * e[0] + math.sin(2 * np.pi * k / facets) * e[1]
+            if kind == "cylinder":
+                facet.append(np.r_[er, -(R + er @ o)])  # inside the prism: e_rho . (x - o) <= R
+            else:
+                m = math.sin(alpha) * u - math.cos(alpha) * er  # inside the pyramid: m . x >= 0
+                facet.append(np.r_[-m, 0.0])
+        if kind == "cone":
+            slab = np.array([np.r_[-u, z_min], np.r_[u, -z_max]])
+            v_s, c_s = _hull_volume(np.vstack([grain, slab]))
+            v_in, c_in = _hull_volume(np.vstack([grain, slab, facet]))
+        else:
+            v_s, c_s = _hull_volume(grain)
+            v_in, c_in = _hull_volume(np.vstack([grain, facet]))
+        v_ref = v_s - v_in
+        if v_ref <= 1e-12 * v_grain:
+            empty += 1
+            wrong_empty += int(vol > 1e-12 * v_grain)
+            continue
+        overlapping += 1
+        cen = (rows[:, 0, None] * rows[:, 1:4]).sum(axis=0) / vol
+        ref_c = (v_s * c_s - v_in * c_in) / v_ref
+        sa, sb = rows[:, 4:7].sum(axis=0), rows[:, 7:10].sum(axis=0)
+        worst_g = max(worst_g, abs(vol - v_ref) / v_grain)
+        worst_v = max(worst_v, abs(vol - v_ref) / v_ref)
+        worst_c = max(worst_c, float(np.linalg.norm(cen - ref_c)) / float(p.radius[0]))
+        worst_s = max(worst_s, float(np.linalg.norm(sa + sb) / np.linalg.norm(sa)))
+    return {"volume_error": worst_g, "relative_volume_error": worst_v, "centroid_error": worst_c,
+            "closure": worst_s, "overlapping": overlapping, "empty": empty, "wrong_empty": wrong_empty,
+            "contacts": runs.tolist()}
+
+
 def offset_cubes(offset=(0.3, 0.2, 0.1), side: float = 1.0e-3) -> dict:
     """Two aligned cubes of ``side``, the second shifted by ``offset`` sides: the overlap is the
     box (1 - o_x)(1 - o_y)(1 - o_z) side^3; A's faces inside B are its three lower faces, so
@@ -240,3 +340,84 @@ def free_rotation(dt: float = 5.0e-6, duration: float = 0.2, size=(3e-3, 2e-3, 1
     return {"omega_error": err, "energy_error": energy,
             "angular_momentum_change": float(np.linalg.norm(dem.angular_momentum[0] - l0) / np.linalg.norm(l0)),
             "flips": flips, "steps": dem.steps}
+
+
+def _settled_run(dem, p, duration, sample):
+    """Run ``dem`` for ``duration`` with ``sample(d)`` every 1/400 of it; returns the samples."""
+    record = []
+
+    def callback(d):
+        record.append(sample(d))
+        return False
+
+    dem.run(duration, chunk=max(1, int(duration / dem.dt / 400)), callback=callback)
+    return np.array(record)
+
+
+def cube_in_cylinder(radius_ratio: float = 2.0, side: float = 1.0e-3, friction: float = 0.3,
+                     tilt_deg: float = 0.0, duration: float = 0.1, stiffness: float = 1.0e4,
+                     restitution: float = 0.3, g: float = 9.81, facets: int = 0) -> dict:
+    """A cube lying face down in a horizontal cylinder (axis x, radius R = ``radius_ratio`` sides)
+    under gravity tilted by ``tilt_deg`` about y towards the axis (ramped up over the first
+    quarter of the run, as on the incline). Rigid answers: the cube rests on its two lower edges,
+    which touch the circle, so its centre lies at z = a/2 - sqrt(R^2 - a^2/4) (a plane tangent
+    at the bottom would seat it on its face, at a/2 - R); the edges' normals lean by -+beta,
+    sin(beta) = a / (2R), so the normal forces add up to m g cos(theta) / cos(beta) and friction
+    holds it along the axis up to tan(theta) = mu / cos(beta); beyond, it slides at
+    g (sin(theta) - mu cos(theta) / cos(beta)). Returns the final centre height and its rigid
+    value, the wall contacts at the end, the acceleration along the axis (fitted over the last
+    half), the final displacement, the largest mean depth and the facet count."""
+    a = side
+    R = radius_ratio * a
+    z_rest = a / 2 - math.sqrt(R * R - a * a / 4)
+    p = Particles.polyhedra([[0.0, 0.0, z_rest + 1e-3 * a]], box_vertices(a, a, a), GLASS["density"])
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    wall = ct.Wall("cylinder", point=(0.0, 0.0, 0.0), axis=(1.0, 0.0, 0.0), radius=R, inside=True, facets=facets)
+    dem = DEM(p, mat, walls=[wall], gravity=(0.0, 0.0, -g))
+    t = math.radians(tilt_deg)
+    ramp = 0.25 * duration
+
+    def sample(d):
+        tilt = t * min(1.0, d.time / ramp)
+        d.gravity[:] = (g * math.sin(tilt), 0.0, -g * math.cos(tilt))
+        return d.time, p.position[0, 0], p.velocity[0, 0], p.position[0, 2], d.stats.wall_contacts
+
+    r = _settled_run(dem, p, duration, sample)
+    late = r[:, 0] > 0.5 * duration
+    beta = math.asin(a / (2 * R))
+    return {"height": float(p.position[0, 2]), "height_rigid": z_rest, "tangent_plane_height": a / 2 - R,
+            "wall_contacts": int(r[-1, 4]), "acceleration": float(np.polyfit(r[late, 0], r[late, 2], 1)[0]),
+            "acceleration_rigid": max(0.0, g * (math.sin(t) - friction * math.cos(t) / math.cos(beta))),
+            "acceleration_one_contact": max(0.0, g * (math.sin(t) - friction * math.cos(t))),
+            "displacement": float(r[-1, 1]), "holding_angle_deg": math.degrees(math.atan(friction / math.cos(beta))),
+            "worst_depth": float(dem.stats_arr[3] * p.inner_radius[0]), "facets": int(dem.wall_array[0, 10]),
+            "steps": dem.steps}
+
+
+def cube_in_cone(half_angle_deg: float = 45.0, turn_deg: float = 0.0, side: float = 1.0e-3,
+                 friction: float = 0.5, duration: float = 0.1, stiffness: float = 1.0e4, restitution: float = 0.3,
+                 g: float = 9.81, facets: int = 0) -> dict:
+    """A cube, face down on the axis of a hopper cone (apex at the origin, axis +z, the given
+    half-angle, the wall from 0.1 to 5 sides up), turned by ``turn_deg`` about the axis, settling
+    under gravity. Rigid answer: it rests on its four lower corners, at a/sqrt(2) from the axis,
+    where the cone's radius is that: its centre at z = a / (sqrt(2) tan(alpha)) + a/2, whatever
+    the turn (the cone is round; the pyramid standing for it is within its tolerance). Returns
+    the final centre height and the rigid value, the wall contacts, the lateral drift and the
+    tilt of the cube's axis [deg]."""
+    a = side
+    alpha = math.radians(half_angle_deg)
+    z_rest = a / (math.sqrt(2.0) * math.tan(alpha)) + a / 2
+    psi = math.radians(turn_deg)
+    q = np.array([[math.cos(psi / 2), 0.0, 0.0, math.sin(psi / 2)]])
+    p = Particles.polyhedra([[0.0, 0.0, z_rest + 1e-3 * a]], box_vertices(a, a, a), GLASS["density"], orientation=q)
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    wall = ct.Wall("cone", point=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), half_angle=alpha, z_min=0.1 * a,
+                   z_max=5.0 * a, facets=facets)
+    dem = DEM(p, mat, walls=[wall], gravity=(0.0, 0.0, -g))
+    r = _settled_run(dem, p, duration, lambda d: (d.time, d.stats.wall_contacts))
+    axis = p.rotation_matrices()[0] @ np.array([0.0, 0.0, 1.0])
+    return {"height": float(p.position[0, 2]), "height_rigid": z_rest, "wall_contacts": int(r[-1, 1]),
+            "drift": float(np.hypot(p.position[0, 0], p.position[0, 1])),
+            "tilt_deg": math.degrees(math.acos(min(1.0, abs(axis[2])))),
+            "worst_depth": float(dem.stats_arr[3] * p.inner_radius[0]), "facets": int(dem.wall_array[0, 10]),
+            "steps": dem.steps}

@@ -806,6 +806,71 @@ def polyhedron_contacts():
     return rows
 
 
+@case("dem.polyhedron_curved_walls")
+def polyhedron_curved_walls():
+    """Cylinder and cone walls for 3D convex polyhedra (their regular prism or pyramid, cut into
+    wedges about the axis): the clipped solid against qhull, a cube resting on two edges in a
+    horizontal cylinder and sliding along it (friction across a groove), and a cube resting on
+    its four corners in a 45 deg hopper cone, against the rigid-body answers."""
+    from ..grains import polyhedron_experiments as px
+
+    name = "dem.polyhedron_curved_walls"
+    rows = []
+    qhull = ("qhull (scipy HalfspaceIntersection + ConvexHull): the grain, its slab, and their intersection "
+             "with the M = 24 facets' half-spaces")
+    for kind, where in (("cylinder", "a cylinder of radius 5 sizes, random axes"),
+                        ("cone", "cones of half-angle 20-60 deg, across the surface and both rims")):
+        ref = px.curved_walls_against_qhull(kind, trials=100)
+        multi = sum(ref["contacts"][2:])
+        rows.append(Row(name, f"solid part of 100 random 12-point hulls in {where}: largest volume error / grain "
+                              "volume", ref["volume_error"], 0.0, "-", "below 1e-12",
+                        bool(ref["volume_error"] < 1e-12 and ref["wrong_empty"] == 0), qhull,
+                        f"{ref['overlapping']} overlapping, {ref['empty']} apart (none given a volume: "
+                        f"{ref['wrong_empty'] == 0}); {multi} with two or more separate contacts; relative to the "
+                        f"overlap {ref['relative_volume_error']:.1e} (the reference is a difference of two hulls)"))
+        rows.append(Row(name, f"the same ({kind}): largest centroid error / circumradius", ref["centroid_error"], 0.0,
+                        "-", "below 1e-9", bool(ref["centroid_error"] < 1e-9), qhull,
+                        f"closure |S_A + S_B| / |S_A| <= {ref['closure']:.1e}"))
+    rigid = "rigid body: a cube of side a on its two lower edges in a circle of radius R, centre at a/2 - sqrt(R^2 - a^2/4)"
+    out = px.cube_in_cylinder()
+    a = 1.0e-3
+    err = out["height"] - out["height_rigid"]
+    rows.append(Row(name, "cube (a = 1 mm) at rest in a horizontal cylinder, R = 2a: centre height", out["height"],
+                    out["height_rigid"], "m", "absolute 1e-4 a", bool(abs(err) < 1e-4 * a and out["wall_contacts"] == 2),
+                    rigid, f"off by {err / a:+.1e} a; {out['wall_contacts']} wall contacts (the two edges); a plane "
+                    f"tangent at the bottom would seat it on its face at {out['tangent_plane_height'] * 1e3:.4f} mm; "
+                    f"M = {out['facets']} facets"))
+    slide = px.cube_in_cylinder(tilt_deg=25.0)
+    groove = (f"rigid body: the edges' normals lean by beta = asin(a/2R), so friction holds to tan(theta) = "
+              f"mu / cos(beta) ({out['holding_angle_deg']:.3f} deg at mu 0.3) and beyond it a = g (sin - mu cos / "
+              "cos(beta))")
+    rows.append(relative_row(name, "the same cube, gravity tilted 25 deg along the axis, mu 0.3: acceleration",
+                             slide["acceleration"], slide["acceleration_rigid"], "m/s^2", 0.002, groove,
+                             f"relative error {slide['acceleration'] / slide['acceleration_rigid'] - 1:+.2e}; one "
+                             f"contact with a vertical normal would give {slide['acceleration_one_contact']:.4f} "
+                             f"(+{slide['acceleration_one_contact'] / slide['acceleration_rigid'] - 1:.1%})"))
+    hold = px.cube_in_cylinder(tilt_deg=17.0)
+    g = 9.81
+    scale = g * math.sin(math.radians(17.0))
+    rows.append(Row(name, "the same at 17 deg (tan = 0.306 > mu, below the groove's 17.215 deg): acceleration / g sin",
+                    hold["acceleration"] / scale, 0.0, "-", "absolute 0.01",
+                    bool(abs(hold["acceleration"]) / scale <= 0.01 and abs(hold["displacement"]) < 1e-5 * a), groove,
+                    f"displacement {hold['displacement']:.1e} m (the tangential springs); one contact would slide at "
+                    f"{hold['acceleration_one_contact']:.4f} m/s^2"))
+    cone = ("rigid body: a cube on the axis of a cone of half-angle alpha rests on its four lower corners, "
+            "centre at a / (sqrt(2) tan(alpha)) + a/2, whatever its turn about the axis")
+    for turn in (0.0, 30.0):
+        out = px.cube_in_cone(turn_deg=turn)
+        err = out["height"] - out["height_rigid"]
+        rows.append(Row(name, f"cube at rest in a 45 deg hopper cone, turned {turn:g} deg about the axis: centre height",
+                        out["height"], out["height_rigid"], "m", "absolute 1e-4 a",
+                        bool(abs(err) < 1e-4 * a and out["wall_contacts"] == 4 and out["tilt_deg"] < 1e-6), cone,
+                        f"off by {err / a:+.1e} a (the worst mean depth {out['worst_depth'] / a:.1e} a); "
+                        f"{out['wall_contacts']} wall contacts, tilt {out['tilt_deg']:.1e} deg, drift "
+                        f"{out['drift']:.1e} m; M = {out['facets']} facets"))
+    return rows
+
+
 @case("dem.polyhedron_packing", quick=False)
 def polyhedron_packing():
     """Cubes poured by the polyhedron DEM (240 grains, three pours each at friction 0.5 and 0.1,
