@@ -231,12 +231,12 @@ def run_polygons(count: int, steps: int, repeats: int) -> dict:
     return out
 
 
-def make_polyhedron_pack(count: int, shape: str = "cube", seed: int = 0):
+def make_polyhedron_pack(count: int, shape: str = "cube", seed: int = 0, container: str = "box"):
     """A pack of ``count`` polyhedral grains (equivalent diameter 1 mm) poured by
-    ``packing.polyhedron_deposition`` (friction 0.5) in a periodic box about 10 d wide, or, with
-    ``shape`` "sphere", the same count of spheres of the same volume poured by
-    ``gravity_deposition`` with the same linear law and friction. Cached. Returns the DEM ready
-    to step (velocities zeroed)."""
+    ``packing.polyhedron_deposition`` (friction 0.5) in a periodic box about 10 d wide (or, with
+    ``container`` "cylinder", a round column of that diameter), or, with ``shape`` "sphere", the
+    same count of spheres of the same volume poured by ``gravity_deposition`` with the same linear
+    law and friction. Cached. Returns the DEM ready to step (velocities zeroed)."""
     from damcrack.grains import contacts as ct
     from damcrack.grains import packing as pk
     from damcrack.grains.dem import DEM, DomainBox
@@ -244,7 +244,8 @@ def make_polyhedron_pack(count: int, shape: str = "cube", seed: int = 0):
 
     side = max(6.0, (count / 6.0) ** 0.5) * DIAMETER
     CACHE.mkdir(exist_ok=True)
-    path = CACHE / f"dem_{shape}_pour_{count}_{seed}.npz"
+    column = container == "cylinder"
+    path = CACHE / f"dem_{shape}_{'column' if column else 'pour'}_{count}_{seed}.npz"
     material = None
     if shape == "sphere":
         if path.exists():
@@ -264,7 +265,8 @@ def make_polyhedron_pack(count: int, shape: str = "cube", seed: int = 0):
                   overlap_tolerance=1.0)
     else:
         if not path.exists():
-            res = pk.polyhedron_deposition(shape, DIAMETER, count, (side, side), friction=FRICTION, rng=seed)
+            res = pk.polyhedron_deposition(shape, DIAMETER, count, (side, side), friction=FRICTION, rng=seed,
+                                           container=container)
             q = res["particles"]
             np.savez(path, position=q.position, orientation=q.orientation, stiffness=res["stiffness"])
         z = np.load(path)
@@ -274,28 +276,37 @@ def make_polyhedron_pack(count: int, shape: str = "cube", seed: int = 0):
         material = ct.ContactMaterial(model="linear", normal_stiffness=float(z["stiffness"]), restitution=0.3,
                                       friction=FRICTION)
         top = float(p.position[:, 2].max()) + DIAMETER
-        dem = DEM(p, material, walls=[ct.Wall("plane", point=(0, 0, 0), normal=(0, 0, 1))],
-                  box=DomainBox((0, 0, 0), (side, side, 2 * top), (True, True, False)), gravity=(0, 0, -9.81),
-                  overlap_tolerance=1.0)
+        walls = [ct.Wall("plane", point=(0, 0, 0), normal=(0, 0, 1))]
+        if column:
+            walls.append(ct.Wall("cylinder", axis=(0.0, 0.0, 1.0), radius=side / 2))
+            box = DomainBox((-side / 2, -side / 2, 0), (side, side, 2 * top), (False, False, False))
+        else:
+            box = DomainBox((0, 0, 0), (side, side, 2 * top), (True, True, False))
+        dem = DEM(p, material, walls=walls, box=box, gravity=(0, 0, -9.81), overlap_tolerance=1.0)
     return dem
 
 
-def run_polyhedra(count: int, steps: int, repeats: int, shape: str = "cube") -> dict:
+def run_polyhedra(count: int, steps: int, repeats: int, shape: str = "cube", column: bool = False) -> dict:
     """Grain-steps per second of a poured pack of polyhedra against spheres of the same volume
-    poured with the same law (in the same run): what the volume contact costs over the spheres'."""
+    poured with the same law (in the same run): what the volume contact costs over the spheres'.
+    ``column``: also the same count poured into a round column as wide as the box (a cylinder
+    wall, its prism's wedges), against the periodic box."""
     out = {}
-    for kind in (shape, "sphere"):
+    kinds = [(shape, "box"), ("sphere", "box")] + ([(shape, "cylinder")] if column else [])
+    for kind, container in kinds:
         per = []
         for rep in range(repeats + 1):
-            dem = make_polyhedron_pack(count, kind)
+            dem = make_polyhedron_pack(count, kind, container=container)
             t0 = time.perf_counter()
             dem.advance(steps)
             if rep:
                 per.append(time.perf_counter() - t0)
         med = statistics.median(per)
-        out[kind] = {"seconds_median": med, "runs": per, "particle_steps_per_s": count * steps / med,
-                     "contacts": dem.stats.pair_contacts, "wall_contacts": dem.stats.wall_contacts,
-                     "dt": float(dem.dt)}
+        out[kind if container == "box" else f"{kind}_column"] = {
+            "seconds_median": med, "runs": per, "particle_steps_per_s": count * steps / med,
+            "contacts": dem.stats.pair_contacts, "wall_contacts": dem.stats.wall_contacts, "dt": float(dem.dt)}
+    if column:
+        out["column_over_box_cost"] = out[f"{shape}_column"]["seconds_median"] / out[shape]["seconds_median"]
     out["polyhedron_over_sphere_cost"] = out[shape]["seconds_median"] / out["sphere"]["seconds_median"]
     out["polyhedron_over_sphere_cost_per_contact"] = (out["polyhedron_over_sphere_cost"] * out["sphere"]["contacts"]
                                                       / max(out[shape]["contacts"], 1))
@@ -313,6 +324,8 @@ def main():
                     help="also a settled 2D pile of this many irregular polygons against disks of the same areas")
     ap.add_argument("--polyhedra", type=int, default=0,
                     help="also a poured 3D pack of this many cubes against spheres of the same volume")
+    ap.add_argument("--column", action="store_true",
+                    help="with --polyhedra: also the cubes poured into a round column (a cylinder wall)")
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     steps, repeats = args.steps, args.repeats
@@ -339,7 +352,7 @@ def main():
                                  **run_polygons(args.polygons, steps, repeats)}
     if args.polyhedra:
         report["polyhedra_3d"] = {"grains": args.polyhedra, "steps": steps,
-                                  **run_polyhedra(args.polyhedra, steps, repeats)}
+                                  **run_polyhedra(args.polyhedra, steps, repeats, column=args.column)}
     print(json.dumps(report, indent=1))
 
 
