@@ -68,6 +68,12 @@ def test_grains_example_runs(path, tmp_path):
     if "drag_balance_relative_error" in sm:  # particles + walls carry the driving force at steady state
         assert sm["stopped_by"] == "steady"
         assert sm["drag_balance_relative_error"] < 1e-4
+    if path.stem == "grains_mixed_3d_settling":  # the sphere lands on the cube's top face and stays there
+        with xr.open_dataset(tmp_path / "o" / "history.nc") as ds:
+            pos = ds["position"].values[-1]
+        assert abs(pos[1, 2] - (0.8e-3 + 0.3e-3)) < 1e-6 and np.hypot(*(pos[1, :2] - pos[0, :2])) < 0.2e-3
+        assert np.abs(np.array(sm["particle_velocity_m_per_s"])).max() < 1e-5
+        assert sm["dem"]["worst_overlap_over_radius"] < 0.05
     if path.stem == "grains_polyhedra_settling":  # the three grains land and come to rest on the floor
         assert np.abs(np.array(sm["particle_velocity_m_per_s"])).max() < 1e-6
         assert sm["dem"]["worst_overlap_over_radius"] < 0.05

@@ -135,12 +135,13 @@ def test_refused_walls(wall):
     assert err.value.field == "walls.kind"
 
 
-def test_polyhedra_mixed_with_spheres_are_refused():
+def test_polyhedra_mixed_with_spheres_take_the_linear_law_only():
     cube = Particles.polyhedra([[0.0, 0.0, 0.0]], CUBE, 2500.0)
     ball = Particles(np.array([[3e-3, 0.0, 0.0]]), 0.5e-3, 2500.0, False)
+    DEM(Particles.concatenate([cube, ball]), LINEAR)
     with pytest.raises(InputError) as err:
-        DEM(Particles.concatenate([cube, ball]), LINEAR)
-    assert err.value.field == "contacts"
+        DEM(Particles.concatenate([cube, ball]), ct.ContactMaterial(model="overlap-volume", normal_stiffness=1e10))
+    assert err.value.field == "contacts.model"
 
 
 def test_tilted_cube_on_an_edge_lands_and_settles_flat():

@@ -411,15 +411,16 @@ class DEM:
         ellipse = p.shape_id == ELLIPSE
         flat = (p.shape_id == POLYGON) | ellipse
         self.polygons = bool(p.ndim == 2 and p.count and np.any(flat) and np.all(flat | (p.shape_id == SPHERE)))
-        # 3D convex polyhedra: their own contact (polyhedron_contacts), a set of polyhedra only
-        self.polyhedra = bool(p.ndim == 3 and p.count and np.all(p.shape_id == POLYHEDRON))
+        # 3D convex polyhedra: their own contact (polyhedron_contacts), which also takes spheres in
+        # the same set (sphere-polyhedron by the nearest surface point, on the linear law)
+        solid = p.shape_id == POLYHEDRON
+        self.polyhedra = bool(p.ndim == 3 and p.count and np.any(solid) and np.all(solid | (p.shape_id == SPHERE)))
         if not p.spherical and not self.polygons and not self.polyhedra:
-            raise InputError("contacts", "DEM contacts with polyhedra mixed with spheres, ellipses in a 3D set, or "
-                             "disks mixed with other shapes",
+            raise InputError("contacts", "DEM contacts with ellipses in a 3D set, or disks mixed with other shapes",
                              "spheres/disks, 2D convex polygons and ellipses (with or without disks), or 3D convex "
-                             "polyhedra only")
+                             "polyhedra (with or without spheres)")
         if self.polyhedra:
-            _check_polyhedron_contacts(material, walls)
+            _check_polyhedron_contacts(material, walls, mixed=not np.all(solid))
         elif self.polygons:
             _check_polygon_contacts(material, walls)
             if np.any(ellipse) and material.model != "mean-depth-potential":
@@ -550,7 +551,7 @@ class DEM:
         1e-3 of the smallest inscribed radius of the surface, at the cylinder's radius or the
         cone's at its upper end (for an open cone, at the farthest axial reach of a grain now)."""
         p = self.particles
-        tolerance = 1e-3 * float(p.inner_radius.min())
+        tolerance = 1e-3 * float(p.inner_radius[p.shape_id == POLYHEDRON].min())
         for k, w in enumerate(self.walls):
             if w.kind not in ("cylinder", "cone") or w.facets:
                 continue
@@ -681,7 +682,7 @@ class DEM:
     def polyhedron_extent(self, axis: int) -> tuple[np.ndarray, np.ndarray]:
         """Lowest and highest world coordinate of each polyhedron's corners along ``axis``, at the
         state of the last force evaluation (the end of the last step)."""
-        return self.geometry.extent(axis)
+        return self.geometry.extent(axis, self.particles.position)
 
     def estimate_contact_time(self, impact_velocity: float | None = None) -> float:
         """Duration of the stiffest binary contact: the smallest particle pair (m* = m/2) and a
@@ -848,13 +849,18 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
                              "linear, overlap-volume or mean-depth-potential")
 
 
-def _check_polyhedron_contacts(material: ct.ContactMaterial, walls) -> None:
+def _check_polyhedron_contacts(material: ct.ContactMaterial, walls, mixed: bool = False) -> None:
     """What the polyhedron contact supports: the volume laws (linear on the mean depth, the
     report's overlap-volume), sliding friction, plane walls without a hole, cylinders holding
-    the grains and cones (hoppers)."""
+    the grains and cones (hoppers); with spheres in the set (``mixed``), the linear law only
+    (a sphere's contacts are on its depth)."""
     if material.model not in ("linear", "overlap-volume"):
         raise InputError("contacts.model", f"{material.model} with polyhedra",
                          "linear (on the mean depth V / A_c) or overlap-volume for polyhedra")
+    if mixed and material.model != "linear":
+        raise InputError("contacts.model", f"{material.model} with spheres mixed with polyhedra (a sphere's "
+                         "contacts are on its depth, which the volume law has no form for)",
+                         "linear for a set of polyhedra and spheres")
     if material.rolling_friction > 0:
         raise InputError("contacts.rolling_friction", f"{material.rolling_friction} (polyhedra roll on their "
                          "edges; the rolling spring is for spheres)", "0 for polyhedra")
@@ -871,6 +877,9 @@ def _check_polyhedron_contacts(material: ct.ContactMaterial, walls) -> None:
                              "for polyhedra")
         if w.material is not None and w.material.model not in ("linear", "overlap-volume"):
             raise InputError("walls.material.model", f"{w.material.model} with polyhedra", "linear or overlap-volume")
+        if mixed and w.material is not None and w.material.model != "linear":
+            raise InputError("walls.material.model", f"{w.material.model} with spheres mixed with polyhedra",
+                             "linear")
 
 
 def hertz_contact_time(mstar: float, rstar: float, estar: float, impact_velocity: float) -> float:

@@ -134,12 +134,16 @@ class Geometry:
         n = p.count
         cache: dict = {}
         shapes = []
+        sphere = (np.zeros((0, 3)), -np.ones((1, 1), np.int64), np.zeros(1, np.int64))
         for i in range(n):
+            if p.n_planes[i] == 0:  # a sphere of a mixed set: no faces (its contacts use its radius)
+                shapes.append(sphere)
+                continue
             key = p.planes[i, : p.n_planes[i]].tobytes()
             if key not in cache:
                 cache[key] = face_loops(p.planes[i], int(p.n_planes[i]), float(p.radius[i]))
             shapes.append(cache[key])
-        mv = max(len(v) for v, _, _ in shapes)
+        mv = max(1, max(len(v) for v, _, _ in shapes))
         mf = p.planes.shape[1]
         ml = max(t.shape[1] for _, t, _ in shapes)
         self.planes = p.planes
@@ -149,6 +153,8 @@ class Geometry:
         self.loops = -np.ones((n, mf, ml), np.int64)
         self.counts = np.zeros((n, mf), np.int64)
         for i, (v, table, counts) in enumerate(shapes):
+            if not len(v):
+                continue
             self.body_vertices[i, : len(v)] = v
             self.n_vertices[i] = len(v)
             self.loops[i, : table.shape[0], : table.shape[1]] = table
@@ -165,12 +171,18 @@ class Geometry:
         world_geometry(position, orientation, self.body_vertices, self.n_vertices, self.planes, self.n_planes,
                        self.vertices, self.normals, self.offsets)
 
-    def extent(self, axis: int) -> tuple[np.ndarray, np.ndarray]:
+    def extent(self, axis: int, position=None) -> tuple[np.ndarray, np.ndarray]:
         """Lowest and highest world coordinate of each body's corners along ``axis`` at the last
-        update."""
+        update (the DEM's kernels update the corners themselves: a sphere of a mixed set then
+        reaches its centre in ``position`` -+ its radius)."""
         valid = np.arange(self.vertices.shape[1])[None, :] < self.n_vertices[:, None]
         c = self.vertices[:, :, axis]
-        return np.where(valid, c, np.inf).min(axis=1), np.where(valid, c, -np.inf).max(axis=1)
+        low, high = np.where(valid, c, np.inf).min(axis=1), np.where(valid, c, -np.inf).max(axis=1)
+        ball = self.n_vertices == 0  # a sphere of a mixed set
+        centre = (self.position if position is None else np.asarray(position))[ball, axis]
+        low[ball] = centre - self.scale[ball]
+        high[ball] = centre + self.scale[ball]
+        return low, high
 
     def pair(self, i: int, j: int, shift=(0.0, 0.0, 0.0)):
         """Overlap of polyhedron i with j (shifted by ``shift``) at the last update: (V, centroid
@@ -187,8 +199,8 @@ class Geometry:
         """Solid volume of all bodies below each level along ``axis`` at the last update."""
         b = self.clip
         return volumes_below(self.vertices, self.loops, self.counts, self.n_planes,
-                             np.ascontiguousarray(levels, float), int(axis), self.scale, b.faces[0], b.counts[0],
-                             b.tags[0], b.cap[0], b.angle[0])
+                             np.ascontiguousarray(levels, float), int(axis), self.scale, self.position,
+                             b.faces[0], b.counts[0], b.tags[0], b.cap[0], b.angle[0])
 
     def plane(self, i: int, normal, offset: float):
         """Part of polyhedron i in the half-space normal . x <= offset: as :meth:`pair`."""
@@ -617,22 +629,42 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
     lim = alpha * zc - gamma - reach
     span = -beta * rho
     dphi = 2.0 * math.pi / m_facets
-    if span <= 0.0:
-        if lim >= 0.0:
-            return 0
+    if (span <= 0.0 and lim >= 0.0) or (span > 0.0 and lim >= span):
+        return 0
+    # the facets that a corner lies beyond, as for the ball: corner v is beyond facet k when
+    # cos(phi_k - phi_v) > q_v = (alpha z_v - gamma) / (-beta rho_v); the union of those azimuth
+    # intervals, about phi_c, bounds the facets to visit (a cut needs a corner beyond)
+    lo = np.inf
+    hi = -np.inf
+    every = False
+    for corner in range(nvert[i]):
+        vx = wv[i, corner, 0] - ox
+        vy = wv[i, corner, 1] - oy
+        vz = wv[i, corner, 2] - oz
+        v1 = vx * e1x + vy * e1y + vz * e1z
+        v2 = vx * e2x + vy * e2y + vz * e2z
+        rv = -beta * math.sqrt(v1 * v1 + v2 * v2)
+        lv = alpha * (vx * ux + vy * uy + vz * uz) - gamma
+        if rv <= lv:
+            continue  # this corner is beyond no facet
+        if rv <= -lv or rv == 0.0:
+            every = True
+            break
+        theta = math.acos(lv / rv)
+        dv = math.atan2(v2, v1) - phi_c
+        dv -= 2.0 * math.pi * round(dv / (2.0 * math.pi))
+        lo = min(lo, dv - theta)
+        hi = max(hi, dv + theta)
+    if every:
         k_first = 0
         k_count = m_facets
     else:
-        q = lim / span
-        if q >= 1.0:
+        if hi < lo:
             return 0
-        if q <= -1.0:
-            k_first = 0
-            k_count = m_facets
-        else:
-            theta = math.acos(q)
-            k_first = int(math.ceil((phi_c - theta) / dphi))
-            k_count = min(int(math.floor((phi_c + theta) / dphi)) - k_first + 1, m_facets)
+        k_first = int(math.ceil((phi_c + lo) / dphi))
+        k_count = min(int(math.floor((phi_c + hi) / dphi)) - k_first + 1, m_facets)
+        if k_count <= 0:
+            return 0
     nruns = 0
     open_run = False
     first_open = False  # the first wedge of the range holds overlap (a wrap-around join)
@@ -825,6 +857,86 @@ def separating_face(wv, nvert, wn, wd, nplanes, i, j, sx, sy, sz, cached):
 
 
 @njit(cache=True, inline="always")
+def _segment_nearest(px, py, pz, ax, ay, az, bx, by, bz):
+    """Nearest point of the segment a-b to p and its squared distance."""
+    ex = bx - ax
+    ey = by - ay
+    ez = bz - az
+    ee = ex * ex + ey * ey + ez * ez
+    t = 0.0
+    if ee > 0.0:
+        t = min(1.0, max(0.0, ((px - ax) * ex + (py - ay) * ey + (pz - az) * ez) / ee))
+    qx = ax + t * ex
+    qy = ay + t * ey
+    qz = az + t * ez
+    return qx, qy, qz, (px - qx) ** 2 + (py - qy) ** 2 + (pz - qz) ** 2
+
+
+@njit(cache=True)
+def point_polyhedron(wv, loops, counts, nplanes, wn, wd, j, sx, sy, sz):
+    """Signed distance from the point s to the surface of convex polyhedron j (world geometry),
+    negative inside, its nearest surface point q and the unit normal n from the body towards s:
+    (h, qx, qy, qz, nx, ny, nz). Inside, the nearest face is the one with the largest
+    n_f . s - d_f (q its foot, n its normal). Outside, q lies on a face that s is in front of
+    (n_f . s > d_f): the foot of s on that face's plane if it falls inside the face, else the
+    nearest point of its edges; the nearest over those faces."""
+    hmax = -np.inf
+    fmax = 0
+    for f in range(nplanes[j]):
+        h = wn[j, f, 0] * sx + wn[j, f, 1] * sy + wn[j, f, 2] * sz - wd[j, f]
+        if h > hmax:
+            hmax = h
+            fmax = f
+    if hmax <= 0.0:
+        nx = wn[j, fmax, 0]
+        ny = wn[j, fmax, 1]
+        nz = wn[j, fmax, 2]
+        return hmax, sx - hmax * nx, sy - hmax * ny, sz - hmax * nz, nx, ny, nz
+    best = np.inf
+    bx = by = bz = 0.0
+    for f in range(nplanes[j]):
+        nx = wn[j, f, 0]
+        ny = wn[j, f, 1]
+        nz = wn[j, f, 2]
+        h = nx * sx + ny * sy + nz * sz - wd[j, f]
+        if h <= 0.0:
+            continue
+        px = sx - h * nx
+        py = sy - h * ny
+        pz = sz - h * nz
+        m = counts[j, f]
+        inside = True
+        for k in range(m):
+            a = loops[j, f, k]
+            b = loops[j, f, k + 1 if k + 1 < m else 0]
+            ex = wv[j, b, 0] - wv[j, a, 0]
+            ey = wv[j, b, 1] - wv[j, a, 1]
+            ez = wv[j, b, 2] - wv[j, a, 2]
+            rx = px - wv[j, a, 0]
+            ry = py - wv[j, a, 1]
+            rz = pz - wv[j, a, 2]
+            # counter-clockwise about n: the foot is inside when it is left of every edge
+            if (ey * rz - ez * ry) * nx + (ez * rx - ex * rz) * ny + (ex * ry - ey * rx) * nz < 0.0:
+                inside = False
+                break
+        if inside:
+            if h * h < best:
+                best = h * h
+                bx, by, bz = px, py, pz
+            continue
+        for k in range(m):
+            a = loops[j, f, k]
+            b = loops[j, f, k + 1 if k + 1 < m else 0]
+            qx, qy, qz, d2 = _segment_nearest(sx, sy, sz, wv[j, a, 0], wv[j, a, 1], wv[j, a, 2], wv[j, b, 0],
+                                              wv[j, b, 1], wv[j, b, 2])
+            if d2 < best:
+                best = d2
+                bx, by, bz = qx, qy, qz
+    dist = math.sqrt(best)
+    return dist, bx, by, bz, (sx - bx) / dist, (sy - by) / dist, (sz - bz) / dist
+
+
+@njit(cache=True, inline="always")
 def _normal_area(vol, sax, say, saz, sbx, sby, sbz, fx, fy, fz):
     """Contact normal (from B into A) and area from the vector areas; when they vanish (one body
     inside the other) the normal falls back to (fx, fy, fz) and the area to V^(2/3)."""
@@ -923,6 +1035,60 @@ def _pair_row(i, pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, count
         sx = xjx - pos[j, 0]
         sy = xjy - pos[j, 1]
         sz = xjz - pos[j, 2]
+        if nplanes[i] == 0 or nplanes[j] == 0:
+            # a sphere of a mixed set: the spheres' depth (to the other sphere, or to the
+            # polyhedron's nearest surface point) on the same linear law
+            hist[k, 3] = 0.0
+            if nplanes[i] == 0 and nplanes[j] == 0:
+                dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+                delta = rs - dist
+                nx = ny = 0.0
+                nz = 1.0  # two coincident centres: any normal
+                if dist > 0.0:
+                    nx = dx / dist
+                    ny = dy / dist
+                    nz = dz / dist
+                rc = radius[i] - 0.5 * delta  # the contact point: mid-depth, from i's centre
+                cx = pos[i, 0] - rc * nx
+                cy = pos[i, 1] - rc * ny
+                cz = pos[i, 2] - rc * nz
+            elif nplanes[i] == 0:  # sphere i against polyhedron j's image (the sphere moved by -s)
+                h, qx, qy, qz, nx, ny, nz = point_polyhedron(wv, loops, counts, nplanes, wn, wd, j, pos[i, 0] - sx,
+                                                             pos[i, 1] - sy, pos[i, 2] - sz)
+                delta = radius[i] - h
+                rc = radius[i] - 0.5 * delta
+                cx = pos[i, 0] - rc * nx
+                cy = pos[i, 1] - rc * ny
+                cz = pos[i, 2] - rc * nz
+            else:  # polyhedron i against sphere j's image at xj: the normal from j into i
+                h, qx, qy, qz, nx, ny, nz = point_polyhedron(wv, loops, counts, nplanes, wn, wd, i, xjx, xjy, xjz)
+                delta = radius[j] - h
+                rc = radius[j] - 0.5 * delta
+                cx = xjx - rc * nx
+                cy = xjy - rc * ny
+                cz = xjz - rc * nz
+                nx = -nx
+                ny = -ny
+                nz = -nz
+            if delta <= 0.0:
+                hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
+                continue
+            fx, fy, fz, fn, ep, depth = volume_force(prm, delta, 1.0, nx, ny, nz, cx - pos[i, 0], cy - pos[i, 1],
+                                                     cz - pos[i, 2], cx - xjx, cy - xjy, cz - xjz, vel[i, 0],
+                                                     vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1], omega[i, 2],
+                                                     vel[j, 0], vel[j, 1], vel[j, 2], omega[j, 0], omega[j, 1],
+                                                     omega[j, 2], 1.0 / im, hist, k, dt)
+            out[k, 0] = fx
+            out[k, 1] = fy
+            out[k, 2] = fz
+            out[k, 3] = cx
+            out[k, 4] = cy
+            out[k, 5] = cz
+            out[k, 6] = fn
+            out[k, 7] = ep
+            out[k, 8] = depth
+            out[k, 9] = 1.0
+            continue
         sep = separating_face(wv, nvert, wn, wd, nplanes, i, j, sx, sy, sz, int(hist[k, 3]))
         if sep != 0:
             hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
@@ -954,11 +1120,10 @@ def _pair_row(i, pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, count
 
 
 @njit(cache=True, inline="always")
-def _wall_contact(i, h, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, vol, cx, cy, cz, sax, say,
-                  saz, sbx, sby, sbz, nx, ny, nz):
-    """One wall contact of particle i (overlap V, centroid c, vector areas, fallback normal n;
-    history row h), added to its force, torque and wout row."""
-    mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, nx, ny, nz)
+def _wall_contact(i, h, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, vol, area, cx, cy, cz, mx,
+                  my, mz):
+    """One wall contact of particle i (overlap V and contact area, the point c, the normal m into
+    the grain; history row h), added to its force, torque and wout row."""
     rix = cx - pos[i, 0]
     riy = cy - pos[i, 1]
     riz = cz - pos[i, 2]
@@ -984,14 +1149,25 @@ def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, w
     wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
     for w in range(nw):
         base = (i * nw + w) * WALL_RUNS
+        if nplanes[i] == 0:  # a sphere of a mixed set: the exact surface (ct.wall_gap), its depth
+            gap, nx, ny, nz = ct.wall_gap(walls, w, pos[i, 0], pos[i, 1], pos[i, 2], radius[i])
+            if not gap < radius[i]:
+                whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
+                continue
+            delta = radius[i] - gap
+            rc = radius[i] - 0.5 * delta
+            _wall_contact(i, base, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, delta, 1.0,
+                          pos[i, 0] - rc * nx, pos[i, 1] - rc * ny, pos[i, 2] - rc * nz, nx, ny, nz)
+            continue
         if int(walls[w, 0]) != ct.PLANE:  # a cylinder or a cone, as its prism or pyramid
             nruns = revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2],
                                      radius[i], tol, F, C, T, cap, ang, runs)
             match_wall_slots(runs, nruns, whist, base, 6.0 * math.pi / walls[w, 10])
             for r in range(nruns):
+                mx, my, mz, area = _normal_area(runs[r, 0], runs[r, 4], runs[r, 5], runs[r, 6], runs[r, 7],
+                                                runs[r, 8], runs[r, 9], runs[r, 10], runs[r, 11], runs[r, 12])
                 _wall_contact(i, base + int(runs[r, 14]), pos, vel, omega, mass, wprm, w, whist, dt, force, torque,
-                              wout, runs[r, 0], runs[r, 1], runs[r, 2], runs[r, 3], runs[r, 4], runs[r, 5],
-                              runs[r, 6], runs[r, 7], runs[r, 8], runs[r, 9], runs[r, 10], runs[r, 11], runs[r, 12])
+                              wout, runs[r, 0], area, runs[r, 1], runs[r, 2], runs[r, 3], mx, my, mz)
             continue
         nx = walls[w, 4]
         ny = walls[w, 5]
@@ -1009,8 +1185,9 @@ def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, w
         if vol <= 0.0:
             whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
             continue
-        _wall_contact(i, base, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, vol, cx, cy, cz, sax,
-                      say, saz, sbx, sby, sbz, nx, ny, nz)
+        mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, nx, ny, nz)
+        _wall_contact(i, base, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, vol, area, cx, cy, cz,
+                      mx, my, mz)
 
 
 @njit(cache=True, parallel=True)
@@ -1133,15 +1310,22 @@ def solid_beyond_radii(wv, nvert, loops, counts, nplanes, pos, scale, radii, z_l
 
 
 @njit(cache=True)
-def volumes_below(wv, loops, counts, nplanes, levels, axis, scale, F, C, T, cap, ang):
+def volumes_below(wv, loops, counts, nplanes, levels, axis, scale, pos, F, C, T, cap, ang):
     """Solid volume of all polyhedra below each of ``levels`` along ``axis`` (exact: each body
-    clipped by the plane x_axis <= level), for porosity profiles and slab porosities."""
+    clipped by the plane x_axis <= level; a sphere of a mixed set, radius ``scale``, by its cap
+    pi h^2 (3 r - h) / 3), for porosity profiles and slab porosities."""
     out = np.zeros(levels.shape[0])
     n = wv.shape[0]
     nx = 1.0 if axis == 0 else 0.0
     ny = 1.0 if axis == 1 else 0.0
     nz = 1.0 if axis == 2 else 0.0
     for i in range(n):
+        if nplanes[i] == 0:
+            r = scale[i]
+            for e in range(levels.shape[0]):
+                h = min(max(levels[e] - (pos[i, axis] - r), 0.0), 2.0 * r)
+                out[e] += math.pi * h * h * (3.0 * r - h) / 3.0
+            continue
         lo = np.inf
         hi = -np.inf
         for f in range(nplanes[i]):

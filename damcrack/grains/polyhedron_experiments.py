@@ -246,9 +246,10 @@ def block_on_incline(size=(1e-3, 1e-3, 1e-3), tilt_deg: float = 35.0, friction: 
 
 def polyhedron_cluster(count: int = 27, restitution: float = 0.5, friction: float = 0.5, points: int = 10,
                        size: float = 1.0e-3, speed: float = 0.1, duration: float = 0.05, seed: int = 3,
-                       stiffness: float = 1.0e4, dt_fraction: float | None = None) -> dict:
+                       stiffness: float = 1.0e4, dt_fraction: float | None = None, spheres: int = 0) -> dict:
     """Irregular convex polyhedra (hulls of ``points`` random points on a sphere of diameter
-    ``size``) on a cubic lattice 1.05 sizes apart with random velocities and spins, no walls: an
+    ``size``; the last ``spheres`` of them spheres of 0.8 ``size``) on a cubic lattice 1.05 sizes
+    apart with random velocities and spins, no walls: an
     isolated system, whose momentum and angular momentum (sum of m x v + L) the pairwise forces,
     equal and opposite through one point, conserve exactly. The grains converge on the middle
     (speed ``speed`` from a lattice spacing away) with a random part, so they meet many times.
@@ -265,6 +266,11 @@ def polyhedron_cluster(count: int = 27, restitution: float = 0.5, friction: floa
     q = rng.normal(size=(count, 4))
     # the hulls' centroids on the lattice: no initial overlap (circumradius <= size / 2)
     p = Particles.polyhedra(ijk * 1.05 * size, pts, GLASS["density"], orientation=q)
+    if spheres:
+        keep = count - spheres
+        balls = Particles(p.position[keep:].copy(), 0.4 * size, GLASS["density"], False)
+        p = Particles.concatenate([Particles.polyhedra(p.position[:keep], pts[:keep], GLASS["density"],
+                                                       orientation=q[:keep]), balls])
     # converging on the middle (so the grains meet many times) plus a random part
     inward = p.position.mean(axis=0) - p.position
     p.velocity[:] = speed * inward / (1.05 * size) + rng.normal(0.0, 0.5 * speed, (count, 3))
@@ -421,3 +427,121 @@ def cube_in_cone(half_angle_deg: float = 45.0, turn_deg: float = 0.0, side: floa
             "tilt_deg": math.degrees(math.acos(min(1.0, abs(axis[2])))),
             "worst_depth": float(dem.stats_arr[3] * p.inner_radius[0]), "facets": int(dem.wall_array[0, 10]),
             "steps": dem.steps}
+
+
+def point_distance_against_triangles(trials: int = 200, points: int = 12, seed: int = 1, size: float = 1.0e-3) -> dict:
+    """The signed distance from random points to random convex polyhedra as the mixed contact
+    finds it (:func:`~damcrack.grains.polyhedron_contacts.point_polyhedron`: faces, edges,
+    corners) against the nearest point over the triangles of qhull's hull of the corners (the
+    closed-form point-triangle distance of Ericson 2005, section 5.1.5; negative inside by the
+    hull's facet equations): the largest difference / size, and how many points were inside."""
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    inside_count = 0
+    for _ in range(trials):
+        p = Particles.polyhedra([[0.0, 0.0, 0.0]], [rng.normal(size=(points, 3)) * size], 1000.0,
+                                orientation=rng.normal(size=(1, 4)))
+        geo = hc.Geometry(p)
+        geo.update(p.position, p.orientation)
+        s = rng.normal(size=3) * 1.5 * size
+        h = hc.point_polyhedron(geo.vertices, geo.loops, geo.counts, geo.n_planes, geo.normals, geo.offsets, 0,
+                                *s)[0]
+        corners = geo.vertices[0, : geo.n_vertices[0]]
+        hull = ConvexHull(corners)
+        d = min(np.linalg.norm(s - _nearest_on_triangle(s, *corners[t])) for t in hull.simplices)
+        inside = bool(np.all(hull.equations[:, :3] @ s + hull.equations[:, 3] <= 0.0))
+        inside_count += int(inside)
+        worst = max(worst, abs(h - (-d if inside else d)) / size)
+    return {"distance_error": worst, "inside": inside_count, "trials": trials}
+
+
+def _nearest_on_triangle(p, a, b, c):
+    """The nearest point of triangle abc to p, by its Voronoi regions (Ericson 2005, 5.1.5)."""
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = ab @ ap, ac @ ap
+    if d1 <= 0 and d2 <= 0:
+        return a
+    bp = p - b
+    d3, d4 = ab @ bp, ac @ bp
+    if d3 >= 0 and d4 <= d3:
+        return b
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0 and d1 >= 0 and d3 <= 0:
+        return a + d1 / (d1 - d3) * ab
+    cp = p - c
+    d5, d6 = ab @ cp, ac @ cp
+    if d6 >= 0 and d5 <= d6:
+        return c
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0 and d2 >= 0 and d6 <= 0:
+        return a + d2 / (d2 - d6) * ac
+    va = d3 * d6 - d5 * d4
+    if va <= 0 and d4 - d3 >= 0 and d5 - d6 >= 0:
+        return b + (d4 - d3) / ((d4 - d3) + (d5 - d6)) * (c - b)
+    den = 1.0 / (va + vb + vc)
+    return a + ab * vb * den + ac * vc * den
+
+
+def sphere_on_cube(where: str = "face", side: float = 1.0e-3, radius: float = 0.3e-3, depth: float = 1.0e-6,
+                   stiffness: float = 1.0e4) -> dict:
+    """A sphere pressed ``depth`` into a fixed cube on its top face, an edge (from the 45 deg
+    direction between the two faces) or a corner (along the body diagonal): the contact force
+    on the sphere against k_n depth along that direction (the spheres' spring on the depth to
+    the nearest surface point), and the torque about the cube's centre against r x F."""
+    a = side
+    cube = Particles.polyhedra([[0.0, 0.0, 0.0]], box_vertices(a, a, a), GLASS["density"], fixed=True)
+    foot, direction = {"face": ((0.1 * a, 0.05 * a, a / 2), (0.0, 0.0, 1.0)),
+                       "edge": ((a / 2, 0.1 * a, a / 2), (1.0, 0.0, 1.0)),
+                       "corner": ((a / 2, a / 2, a / 2), (1.0, 1.0, 1.0))}[where]
+    n = np.asarray(direction) / np.linalg.norm(direction)
+    centre = np.asarray(foot) + (radius - depth) * n
+    p = Particles.concatenate([cube, Particles(np.array([centre]), radius, GLASS["density"], False)])
+    dem = DEM(p, ct.ContactMaterial(model="linear", normal_stiffness=stiffness, friction=0.5), overlap_tolerance=1.0)
+    ref = stiffness * depth * n
+    return {"force": dem.force[1].copy(), "force_ref": ref,
+            "force_error": float(np.linalg.norm(dem.force[1] - ref) / np.linalg.norm(ref)),
+            "reaction_error": float(np.linalg.norm(dem.force[0] + dem.force[1]) / np.linalg.norm(ref)),
+            "torque_error": float(np.linalg.norm(dem.torque[0] - np.cross(np.asarray(foot), -ref))
+                                  / (np.linalg.norm(ref) * a))}
+
+
+def sphere_cube_impact(restitution: float, side: float = 1.0e-3, radius: float = 0.4e-3, speed: float = 0.1,
+                       stiffness: float = 1.0e4, steps_per_contact: int = 100) -> dict:
+    """A sphere striking a free cube face-on through its centre (no gravity): the restitution
+    from the normal relative velocities after and before, the momentum change, and the undamped
+    duration against pi sqrt(m* / k_n)."""
+    a = side
+    cube = Particles.polyhedra([[0.0, 0.0, 0.0]], box_vertices(a, a, a), GLASS["density"])
+    ball = Particles(np.array([[0.0, 0.0, a / 2 + radius + 0.37 * speed * 1e-6]]), radius, GLASS["density"], False)
+    ball.velocity[0] = (0.0, 0.0, -speed)
+    p = Particles.concatenate([cube, ball])
+    dem = DEM(p, ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution,
+                                    friction=0.5, normal_damping=0.0))
+    m = dem.mass
+    mstar = m[0] * m[1] / (m[0] + m[1])
+    dem.dt = math.pi * math.sqrt(mstar / stiffness) / steps_per_contact
+    p0 = (m[:, None] * p.velocity).sum(axis=0)
+    duration = _contact_duration(dem, lambda: p.position[1, 2] - radius - (p.position[0, 2] + a / 2),
+                                 20 * steps_per_contact)
+    rel = p.velocity[1, 2] - p.velocity[0, 2]
+    return {"restitution": float(rel / speed), "duration": duration,
+            "undamped_duration": math.pi * math.sqrt(mstar / stiffness),
+            "momentum_change": float(np.linalg.norm((m[:, None] * p.velocity).sum(axis=0) - p0) / (m[1] * speed)),
+            "spin": float(np.abs(p.omega).max())}
+
+
+def sphere_at_rest_on_cube(radius: float = 0.3e-3, side: float = 1.0e-3, stiffness: float = 1.0e4,
+                           duration: float = 0.03, g: float = 9.81) -> dict:
+    """A sphere dropped 1 um onto a fixed cube's top face, off its centre, under gravity: its
+    sink after ``duration`` against m g / k_n (the spheres' spring on its depth below the face),
+    and its remaining speed."""
+    cube = Particles.polyhedra([[0.0, 0.0, side / 2]], box_vertices(side, side, side), GLASS["density"], fixed=True)
+    ball = Particles(np.array([[0.1 * side, 0.05 * side, side + radius + 1e-6]]), radius, GLASS["density"], False)
+    p = Particles.concatenate([cube, ball])
+    dem = DEM(p, ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=0.3, friction=0.5),
+              gravity=(0.0, 0.0, -g))
+    dem.run(duration, chunk=1000)
+    return {"sink": float(side + radius - p.position[1, 2]), "sink_ref": float(p.mass[1] * g / stiffness),
+            "speed": float(np.linalg.norm(p.velocity[1])), "steps": dem.steps}

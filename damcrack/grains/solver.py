@@ -297,15 +297,16 @@ class FlowSolver:
             if self.ndim == 2 and (p.shape_id == POLYHEDRON).any():
                 raise InputError("particles.shape", "polyhedra are 3D shapes", "disk, ellipse or polygon in 2D")
             planar = self.ndim == 2 and np.all(flat | (p.shape_id == SPHERE))
-            solid = self.ndim == 3 and np.all(p.shape_id == POLYHEDRON)
+            solid = self.ndim == 3 and np.all((p.shape_id == POLYHEDRON) | (p.shape_id == SPHERE))
             if self._contacts is not None and not (planar or solid):
-                raise InputError("contacts", "DEM contacts with spheres mixed with polyhedra",
+                raise InputError("contacts", "DEM contacts with these shapes",
                                  "spheres/disks, 2D convex polygons and ellipses (with or without disks; ellipses "
-                                 "with the mean-depth-potential law), or 3D convex polyhedra only")
+                                 "with the mean-depth-potential law), or 3D convex polyhedra (with or without "
+                                 "spheres)")
         lo = np.asarray(g.origin)
         hi = lo + g.lengths
         corners = None
-        if self._contacts is not None and p.count and np.all(p.shape_id == POLYHEDRON):
+        if self._contacts is not None and p.count and self.ndim == 3 and (p.shape_id == POLYHEDRON).any():
             # with contacts a polyhedron may start resting on a side (the steps check its corners
             # too, DEM.polyhedron_extent): its corners, not its circumscribed sphere
             from .polyhedron_contacts import Geometry

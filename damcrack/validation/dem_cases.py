@@ -871,6 +871,55 @@ def polyhedron_curved_walls():
     return rows
 
 
+@case("dem.mixed_polyhedra")
+def mixed_polyhedra():
+    """Spheres in a set of 3D convex polyhedra: a sphere's contact with a polyhedron is on its
+    depth below the polyhedron's nearest surface point (face, edge or corner), with the spheres'
+    linear law: the nearest point against qhull's triangles, the force at a face, an edge and a
+    corner, a sphere at rest on a cube, a sphere-cube impact and the momenta of a mixed cluster."""
+    from ..grains import polyhedron_experiments as px
+
+    name = "dem.mixed_polyhedra"
+    rows = []
+    ref = px.point_distance_against_triangles(trials=200)
+    rows.append(Row(name, "signed distance from 200 random points to random 12-point hulls: largest error / size",
+                    ref["distance_error"], 0.0, "-", "below 1e-12", bool(ref["distance_error"] < 1e-12),
+                    "the nearest point over the triangles of qhull's hull (closed-form point-triangle distance, "
+                    "Ericson 2005 sec. 5.1.5; inside by the hull's facet equations)",
+                    f"{ref['inside']} of the points inside"))
+    for where, what in (("face", "the top face"), ("edge", "an edge, at 45 deg"), ("corner", "a corner, along the "
+                                                                                           "diagonal")):
+        out = px.sphere_on_cube(where)
+        rows.append(Row(name, f"sphere pressed 1 um into a cube at {what}: |F - k delta n| / |k delta n|",
+                        out["force_error"], 0.0, "-", "below 1e-10",
+                        bool(out["force_error"] < 1e-10 and out["torque_error"] < 1e-10
+                             and out["reaction_error"] < 1e-12),
+                        "the spheres' spring on the depth below the nearest surface point, along its normal",
+                        f"torque on the cube against r x F: {out['torque_error']:.1e}; |F_cube + F_sphere| / |F| = "
+                        f"{out['reaction_error']:.1e}"))
+    out = px.sphere_at_rest_on_cube()
+    rows.append(relative_row(name, "sphere (0.6 mm) at rest on a fixed cube's face: sink", out["sink"], out["sink_ref"],
+                             "m", 1e-6, "m g / k_n", f"speed {out['speed']:.1e} m/s after {out['steps']} steps"))
+    for e in (0.5, 0.9):
+        out = px.sphere_cube_impact(e)
+        rows.append(relative_row(name, f"sphere striking a free cube face-on, e = {e}: restitution",
+                                 out["restitution"], e, "-", 0.01, "input (alpha(e) from the contact ODE)",
+                                 f"momentum change {out['momentum_change']:.1e} of m v, spin after "
+                                 f"{out['spin']:.1e} rad/s"))
+    out = px.sphere_cube_impact(1.0)
+    rows.append(relative_row(name, "the same, e = 1: contact duration", out["duration"], out["undamped_duration"], "s",
+                             0.01, "pi sqrt(m* / k_n)", f"restitution {out['restitution']:.7f}"))
+    out = px.polyhedron_cluster(friction=0.5, restitution=0.5, spheres=13)
+    rows.append(Row(name, "isolated cluster of 14 irregular polyhedra and 13 spheres, mu 0.5, e 0.5: largest change "
+                          "of momentum / sum of m |v|", out["momentum_change"], 0.0, "-", "below 1e-12",
+                    bool(out["momentum_change"] < 1e-12), "Newton's third law (pairwise forces)",
+                    f"{out['steps']} steps, up to {out['most_contacts']} contacts at once"))
+    rows.append(Row(name, "the same: largest change of angular momentum / sum of m |x||v| + |L|",
+                    out["angular_momentum_change"], 0.0, "-", "below 1e-10", bool(out["angular_momentum_change"] < 1e-10),
+                    "equal and opposite forces through one contact point", ""))
+    return rows
+
+
 @case("dem.polyhedron_packing", quick=False)
 def polyhedron_packing():
     """Cubes poured by the polyhedron DEM (240 grains, three pours each at friction 0.5 and 0.1,
