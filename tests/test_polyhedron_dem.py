@@ -126,13 +126,16 @@ def test_refused_laws(change, field):
     assert err.value.field == field
 
 
-@pytest.mark.parametrize("wall", [ct.Wall("cylinder", radius=1e-2, inside=False), ct.Wall("plane", hole_radius=1e-3),
-                                  ct.Wall("triangle", vertices=((0, 0, 0), (1, 0, 0), (0, 1, 0)))])
-def test_refused_walls(wall):
+@pytest.mark.parametrize("wall, field", [
+    (ct.Wall("cylinder", radius=1e-2, inside=False), "walls.kind"),
+    (ct.Wall("triangle", vertices=((0, 0, 0), (1, 0, 0), (0, 1, 0))), "walls.kind"),
+    (ct.Wall("plane", hole_radius=1e-3), "walls.plane.thickness"),  # a plate with a hole needs its thickness
+])
+def test_refused_walls(wall, field):
     p = Particles.polyhedra([[0.0, 0.0, 5e-3]], CUBE, 2500.0)
     with pytest.raises(InputError) as err:
         DEM(p, LINEAR, walls=[wall])
-    assert err.value.field == "walls.kind"
+    assert err.value.field == field
 
 
 def test_polyhedra_mixed_with_spheres_take_the_linear_law_only():

@@ -21,7 +21,7 @@ CUBE = px.box_vertices(SIDE, SIDE, SIDE)
 LINEAR = ct.ContactMaterial(model="linear", normal_stiffness=1.0e4, restitution=0.3, friction=0.5)
 
 
-@pytest.mark.parametrize("kind", ["cylinder", "cone"])
+@pytest.mark.parametrize("kind", ["cylinder", "cone", "orifice"])
 def test_wedge_clipping_matches_qhull(kind):
     out = px.curved_walls_against_qhull(kind, trials=30, seed=11)
     assert out["overlapping"] > 15 and out["wrong_empty"] == 0
@@ -115,3 +115,10 @@ def test_cli_pours_cubes_into_a_round_column(tmp_path):
     assert (area * (1 - profile[:, 1])).sum() / area.sum() == pytest.approx(sm["solid_fraction"], abs=1e-5)
     # spheres are poured in periodic boxes only
     assert main(["grains", "pack", "deposition", "--container", "cylinder", "--out", str(out), "--quiet"]) == 2
+
+
+def test_cube_rests_over_a_small_hole_and_falls_through_a_wide_one():
+    small = px.cube_on_orifice(0.3)
+    assert small["height"] == pytest.approx(small["rest_height"], abs=1e-9 * SIDE) and small["wall_contacts"] == 1
+    wide = px.cube_on_orifice(0.75)  # wider than half the diagonal (0.707 a)
+    assert wide["height"] < -SIDE and wide["wall_contacts"] == 0

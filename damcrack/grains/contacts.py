@@ -257,7 +257,9 @@ class Wall:
     ``facets``: for polyhedra, the sides of the regular prism (cylinder) or pyramid (cone) tangent
     to the surface that stands for it (:func:`~damcrack.grains.polyhedron_contacts.revolved_overlap`);
     0 (the default) chooses them so that its corners lie within 1e-3 of the smallest grain's
-    inscribed radius of the surface. Spheres see the exact surface.
+    inscribed radius of the surface. Spheres see the exact surface. ``thickness``: a plane with a
+    hole is, for polyhedra, a plate that thick below its plane (its hole a short cylinder, as
+    its prism of ``facets`` sides); spheres see the plane and the hole's rim.
     """
 
     kind: str
@@ -271,6 +273,7 @@ class Wall:
     z_max: float = math.inf
     hole_radius: float = 0.0
     facets: int = 0
+    thickness: float = 0.0
     vertices: tuple | None = None
     start_side: tuple | None = None
     end_side: tuple | None = None
@@ -289,6 +292,13 @@ class Wall:
             w[1:4] = self.point
             w[4:7] = unit(self.normal, "normal")
             w[7] = self.hole_radius
+            if not (self.thickness >= 0 and math.isfinite(self.thickness)):
+                raise InputError("walls.plane.thickness", f"{self.thickness}", ">= 0 m")
+            if self.hole_radius > 0:
+                w[10] = self._facets()
+                if self.thickness > 0:  # the plate's axial range below the plane (polyhedra)
+                    w[11] = -self.thickness
+                    w[12] = 0.0
         elif self.kind == "cylinder":
             if not self.radius > 0:
                 raise InputError("walls.cylinder.radius", f"{self.radius}", "> 0")

@@ -546,17 +546,20 @@ class DEM:
         self._omega_out = p.omega.copy()  # omega as the last advance left it (see advance)
 
     def _wall_facets(self):
-        """The facet count of each cylinder and cone wall's prism or pyramid for the polyhedra
-        (packed column 10): as given, or the fewest (a multiple of 4) whose corners lie within
-        1e-3 of the smallest inscribed radius of the surface, at the cylinder's radius or the
-        cone's at its upper end (for an open cone, at the farthest axial reach of a grain now)."""
+        """The facet count of each cylinder, cone and plate hole's prism or pyramid for the
+        polyhedra (packed column 10): as given, or the fewest (a multiple of 4, at least
+        MIN_FACETS) whose corners lie within 1e-3 of the smallest inscribed radius of the surface,
+        at the cylinder's or the hole's radius or the cone's at its upper end (for an open cone,
+        at the farthest axial reach of a grain now)."""
         p = self.particles
         tolerance = 1e-3 * float(p.inner_radius[p.shape_id == POLYHEDRON].min())
         for k, w in enumerate(self.walls):
-            if w.kind not in ("cylinder", "cone") or w.facets:
+            if w.kind not in ("cylinder", "cone", "plane") or w.facets or (w.kind == "plane" and not w.hole_radius):
                 continue
             if w.kind == "cylinder":
                 reach = w.radius
+            elif w.kind == "plane":
+                reach = w.hole_radius
             else:
                 axis = np.asarray(w.axis, float) / np.linalg.norm(w.axis)
                 top = w.z_max if math.isfinite(w.z_max) else float(
@@ -851,9 +854,9 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
 
 def _check_polyhedron_contacts(material: ct.ContactMaterial, walls, mixed: bool = False) -> None:
     """What the polyhedron contact supports: the volume laws (linear on the mean depth, the
-    report's overlap-volume), sliding friction, plane walls without a hole, cylinders holding
-    the grains and cones (hoppers); with spheres in the set (``mixed``), the linear law only
-    (a sphere's contacts are on its depth)."""
+    report's overlap-volume), sliding friction, plane walls (with a hole: a plate of a given
+    thickness), cylinders holding the grains and cones (hoppers); with spheres in the set
+    (``mixed``), the linear law only (a sphere's contacts are on its depth)."""
     if material.model not in ("linear", "overlap-volume"):
         raise InputError("contacts.model", f"{material.model} with polyhedra",
                          "linear (on the mean depth V / A_c) or overlap-volume for polyhedra")
@@ -868,13 +871,14 @@ def _check_polyhedron_contacts(material: ct.ContactMaterial, walls, mixed: bool 
         raise InputError("contacts.lubrication", "the lubrication correction is written for spheres",
                          "false for polyhedra")
     for w in walls:
-        if not ((w.kind == "plane" and w.hole_radius == 0) or (w.kind == "cylinder" and w.inside)
-                or w.kind == "cone"):
-            what = {"plane": f"plane with a hole (radius {w.hole_radius})", "cylinder": "cylinder with the grains "
-                    "outside (a post)"}.get(w.kind, w.kind)
+        if not (w.kind == "plane" or (w.kind == "cylinder" and w.inside) or w.kind == "cone"):
+            what = {"cylinder": "cylinder with the grains outside (a post)"}.get(w.kind, w.kind)
             raise InputError("walls.kind", f"{what} with polyhedra",
-                             "plane walls without a hole, cylinders holding the grains (inside) and cones, "
-                             "for polyhedra")
+                             "planes (a hole: a plate of a given thickness), cylinders holding the grains (inside) "
+                             "and cones, for polyhedra")
+        if w.kind == "plane" and w.hole_radius > 0 and not w.thickness > 0:
+            raise InputError("walls.plane.thickness", f"{w.thickness} (a plane with a hole, for polyhedra)",
+                             "> 0 m: the plate's thickness below the plane (its hole a short cylinder)")
         if w.material is not None and w.material.model not in ("linear", "overlap-volume"):
             raise InputError("walls.material.model", f"{w.material.model} with polyhedra", "linear or overlap-volume")
         if mixed and w.material is not None and w.material.model != "linear":

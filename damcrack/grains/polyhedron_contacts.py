@@ -576,7 +576,8 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
     """Parts of polyhedron i (centroid c, circumradius ``reach``) in the solid of curved wall w (a
     row of the packed walls; its facet count M in column 10): a cylinder holding the grains (the
     solid rho > R about the axis; only between the axial distances in columns 11 and 12 if they
-    are in order) or a cone (apex o, axis u into it, half-angle a; the solid
+    are in order: so also a plate with a round hole, the plane's normal the axis, the hole's
+    radius R, its thickness below the plane) or a cone (apex o, axis u into it, half-angle a; the solid
     outside it between the axial distances z_min and z_max, so its ends are rims). The surface
     is taken as the regular M-sided prism or pyramid tangent to it along M lines at azimuths
     phi_k = 2 pi k / M: facet k's plane is m_k . (x - o) = gamma with m_k = alpha u + beta
@@ -598,7 +599,9 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
     uy = walls[w, 5]
     uz = walls[w, 6]
     m_facets = int(walls[w, 10])
-    if kind == ct.CYLINDER:
+    # a plane with a hole: a plate (its axial range below the plane in columns 11 and 12) outside
+    # a cylinder of the hole's radius about the normal through the hole's centre
+    if kind == ct.CYLINDER or kind == ct.PLANE:
         alpha = 0.0
         beta = -1.0
         gamma = -walls[w, 7]
@@ -1159,7 +1162,7 @@ def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, w
             _wall_contact(i, base, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, delta, 1.0,
                           pos[i, 0] - rc * nx, pos[i, 1] - rc * ny, pos[i, 2] - rc * nz, nx, ny, nz)
             continue
-        if int(walls[w, 0]) != ct.PLANE:  # a cylinder or a cone, as its prism or pyramid
+        if int(walls[w, 0]) != ct.PLANE or walls[w, 7] > 0.0:  # a cylinder, a cone or a plate with a hole
             nruns = revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2],
                                      radius[i], tol, F, C, T, cap, ang, runs)
             match_wall_slots(runs, nruns, whist, base, 6.0 * math.pi / walls[w, 10])

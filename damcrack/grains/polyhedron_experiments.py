@@ -97,7 +97,9 @@ def curved_walls_against_qhull(kind: str, trials: int = 100, facets: int = 24, p
     (:func:`~damcrack.grains.polyhedron_contacts.revolved_overlap`, summed over its contacts),
     against qhull. ``kind`` "cylinder" (radius 5 sizes, a random axis and origin, the grains
     reaching through its surface): the solid is the grain minus its intersection with the
-    prism's M half-spaces; "cone" (apex at the origin, axis z, a random half-angle of 20-60 deg,
+    prism's M half-spaces; "orifice" (a plate 1 size thick below the plane z = 0 with a hole of
+    radius 2 sizes, the grains across its top, its rim and its underside): the grain's part in
+    the plate's slab minus that inside the prism; "cone" (apex at the origin, axis z, a random half-angle of 20-60 deg,
     the wall from 3 to 9 sizes up, the grains across its surface and its rims): the grain's part
     in the slab minus that inside the pyramid. Returns the largest volume error relative to the
     grain's volume and to the overlap, the largest centroid error / circumradius, the closure
@@ -120,6 +122,16 @@ def curved_walls_against_qhull(kind: str, trials: int = 100, facets: int = 24, p
             phi = rng.uniform(0.0, 2.0 * np.pi)
             pos = (o + (R - size * rng.uniform(-0.5, 1.5)) * (math.cos(phi) * e[0] + math.sin(phi) * e[1])
                    + 3.0 * size * rng.normal() * u)
+        elif kind == "orifice":
+            R = 2.0 * size
+            u, o = np.array([0.0, 0.0, 1.0]), np.zeros(3)
+            z_min, z_max = -size, 0.0
+            wall = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0), hole_radius=R, thickness=size,
+                           facets=facets)
+            e = np.array(hc.revolved_frame(*u)).reshape(2, 3)
+            phi = rng.uniform(0.0, 2.0 * np.pi)
+            pos = (R + size * rng.uniform(-1.0, 1.5)) * (math.cos(phi) * e[0] + math.sin(phi) * e[1]) + size * \
+                rng.uniform(-1.5, 1.0) * u
         else:
             alpha = math.radians(rng.uniform(20.0, 60.0))
             u, o = np.array([0.0, 0.0, 1.0]), np.zeros(3)
@@ -141,12 +153,12 @@ def curved_walls_against_qhull(kind: str, trials: int = 100, facets: int = 24, p
         facet = []
         for k in range(facets):
             er = math.cos(2 * np.pi * k / facets) * e[0] + math.sin(2 * np.pi * k / facets) * e[1]
-            if kind == "cylinder":
+            if kind in ("cylinder", "orifice"):
                 facet.append(np.r_[er, -(R + er @ o)])  # inside the prism: e_rho . (x - o) <= R
             else:
                 m = math.sin(alpha) * u - math.cos(alpha) * er  # inside the pyramid: m . x >= 0
                 facet.append(np.r_[-m, 0.0])
-        if kind == "cone":
+        if kind in ("cone", "orifice"):
             slab = np.array([np.r_[-u, z_min], np.r_[u, -z_max]])
             v_s, c_s = _hull_volume(np.vstack([grain, slab]))
             v_in, c_in = _hull_volume(np.vstack([grain, slab, facet]))
@@ -545,3 +557,21 @@ def sphere_at_rest_on_cube(radius: float = 0.3e-3, side: float = 1.0e-3, stiffne
     dem.run(duration, chunk=1000)
     return {"sink": float(side + radius - p.position[1, 2]), "sink_ref": float(p.mass[1] * g / stiffness),
             "speed": float(np.linalg.norm(p.velocity[1])), "steps": dem.steps}
+
+
+def cube_on_orifice(hole_ratio: float, side: float = 1.0e-3, thickness: float = 0.5e-3, stiffness: float = 1.0e4,
+                    duration: float = 0.05, g: float = 9.81) -> dict:
+    """A cube face down over the centre of a round hole (radius ``hole_ratio`` sides) in a plate
+    ``thickness`` thick, under gravity. A hole narrower than half a side leaves the cube's face
+    on the plate around it: it rests at a/2 - m g / k_n (the linear law on the mean depth: the
+    sink does not depend on the ring's area); one wider than half the diagonal lets it fall
+    through. Returns the final centre height, the rest height, and the contacts at the end."""
+    a = side
+    p = Particles.polyhedra([[0.0, 0.0, a / 2 + 1e-3 * a]], box_vertices(a, a, a), GLASS["density"])
+    plate = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0), hole_radius=hole_ratio * a,
+                    thickness=thickness)
+    dem = DEM(p, ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=0.3, friction=0.5),
+              walls=[plate], gravity=(0.0, 0.0, -g))
+    dem.run(duration, chunk=1000)
+    return {"height": float(p.position[0, 2]), "rest_height": float(a / 2 - p.mass[0] * g / stiffness),
+            "wall_contacts": int(dem.stats.wall_contacts), "facets": int(dem.wall_array[0, 10])}

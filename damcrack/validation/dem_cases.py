@@ -808,10 +808,11 @@ def polyhedron_contacts():
 
 @case("dem.polyhedron_curved_walls")
 def polyhedron_curved_walls():
-    """Cylinder and cone walls for 3D convex polyhedra (their regular prism or pyramid, cut into
-    wedges about the axis): the clipped solid against qhull, a cube resting on two edges in a
-    horizontal cylinder and sliding along it (friction across a groove), and a cube resting on
-    its four corners in a 45 deg hopper cone, against the rigid-body answers."""
+    """Cylinder, cone and orifice-plate walls for 3D convex polyhedra (their regular prism or
+    pyramid, cut into wedges about the axis): the clipped solid against qhull, a cube resting on
+    two edges in a horizontal cylinder and sliding along it (friction across a groove), a cube
+    over a small and a wide hole, and a cube resting on its four corners in a 45 deg hopper cone,
+    against the rigid-body answers."""
     from ..grains import polyhedron_experiments as px
 
     name = "dem.polyhedron_curved_walls"
@@ -819,7 +820,9 @@ def polyhedron_curved_walls():
     qhull = ("qhull (scipy HalfspaceIntersection + ConvexHull): the grain, its slab, and their intersection "
              "with the M = 24 facets' half-spaces")
     for kind, where in (("cylinder", "a cylinder of radius 5 sizes, random axes"),
-                        ("cone", "cones of half-angle 20-60 deg, across the surface and both rims")):
+                        ("cone", "cones of half-angle 20-60 deg, across the surface and both rims"),
+                        ("orifice", "a plate 1 size thick with a hole of radius 2 sizes, across its top, rim and "
+                                    "underside")):
         ref = px.curved_walls_against_qhull(kind, trials=100)
         multi = sum(ref["contacts"][2:])
         rows.append(Row(name, f"solid part of 100 random 12-point hulls in {where}: largest volume error / grain "
@@ -857,6 +860,15 @@ def polyhedron_curved_walls():
                     bool(abs(hold["acceleration"]) / scale <= 0.01 and abs(hold["displacement"]) < 1e-5 * a), groove,
                     f"displacement {hold['displacement']:.1e} m (the tangential springs); one contact would slide at "
                     f"{hold['acceleration_one_contact']:.4f} m/s^2"))
+    small = px.cube_on_orifice(0.3)
+    wide = px.cube_on_orifice(0.75)
+    rows.append(Row(name, "cube (a = 1 mm) face down over a hole of radius 0.3 a in a 0.5 mm plate: centre height",
+                    small["height"], small["rest_height"], "m", "absolute 1e-9 a",
+                    bool(abs(small["height"] - small["rest_height"]) < 1e-9 * a and small["wall_contacts"] == 1
+                         and wide["height"] < -a and wide["wall_contacts"] == 0),
+                    "a/2 - m g / k_n (the linear law on the mean depth V / A_c: the ring's area drops out)",
+                    f"the same cube over a hole of radius 0.75 a (wider than half its diagonal) fell through: "
+                    f"centre at {wide['height'] * 1e3:.2f} mm after 0.05 s; M = {small['facets']} facets"))
     cone = ("rigid body: a cube on the axis of a cone of half-angle alpha rests on its four lower corners, "
             "centre at a / (sqrt(2) tan(alpha)) + a/2, whatever its turn about the axis")
     for turn in (0.0, 30.0):
