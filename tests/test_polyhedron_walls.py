@@ -122,3 +122,13 @@ def test_cube_rests_over_a_small_hole_and_falls_through_a_wide_one():
     assert small["height"] == pytest.approx(small["rest_height"], abs=1e-9 * SIDE) and small["wall_contacts"] == 1
     wide = px.cube_on_orifice(0.75)  # wider than half the diagonal (0.707 a)
     assert wide["height"] < -SIDE and wide["wall_contacts"] == 0
+
+
+def test_min_gap_is_a_lower_bound_inside_a_plates_hole():
+    # a cube in the hole's depth, its circumscribed sphere 0.13 mm from the side: that bound, not the
+    # distance to the rim above
+    thickness, hole = 4e-3, 1.0e-3
+    p = Particles.polyhedra([[0.0, 0.0, -2e-3]], CUBE, 2500.0)
+    plate = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0), hole_radius=hole, thickness=thickness)
+    dem = DEM(p, LINEAR, walls=[plate])
+    assert dem.min_gap() == pytest.approx(hole - p.radius[0])

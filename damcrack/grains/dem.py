@@ -663,10 +663,27 @@ class DEM:
             self._omega_out = p.omega.copy()
 
     def min_gap(self) -> float:
-        """Smallest surface gap between particles, or to a wall [m] (a skin if none is listed)."""
+        """Smallest surface gap between particles, or to a wall [m] (a skin if none is listed);
+        for polyhedra a lower bound, by their circumscribed spheres."""
         p = self.particles
-        return float(_min_gap(p.position, p.radius, p.fixed, self.start, self.nbr, self.box_len, self.periodic,
-                              self.wall_array, self.skin))
+        walls = self.wall_array
+        plate = np.zeros(len(walls), bool)
+        if self.polyhedra and len(walls):
+            # a plate with a hole (polyhedra): ct.wall_gap measures to the plane and the rim only,
+            # which is not a lower bound inside the hole's depth; the bound max(zeta, -t - zeta,
+            # r_h - rho) is (every point of the plate has -t <= zeta <= 0 and rho >= r_h)
+            plate = (walls[:, 0] == ct.PLANE) & (walls[:, 7] > 0) & (walls[:, 11] < walls[:, 12])
+        gap = float(_min_gap(p.position, p.radius, p.fixed, self.start, self.nbr, self.box_len, self.periodic,
+                             np.ascontiguousarray(walls[~plate]), self.skin))
+        free = ~p.fixed
+        for w in walls[plate]:
+            rel = p.position[free] - w[1:4]
+            zeta = rel @ w[4:7]
+            rho = np.linalg.norm(rel - zeta[:, None] * w[4:7], axis=1)
+            bound = np.maximum.reduce([zeta, w[11] - zeta, w[7] - rho, np.zeros_like(zeta)]) - p.radius[free]
+            if bound.size:
+                gap = min(gap, float(bound.min()))
+        return gap
 
     def polygon_extent(self, axis: int) -> tuple[np.ndarray, np.ndarray]:
         """Lowest and highest world coordinate of each polygon's vertices along ``axis`` (0 or 1),
