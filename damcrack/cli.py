@@ -498,8 +498,12 @@ def _cmd_grains_silo(args) -> int:
     from .grains import experiments as ex
 
     runs = []
-    if args.three_d and args.shape != "disk":
-        raise InputError("silo.shape", f"{args.shape} with --3d", "disk (spheres) for the 3D silo")
+    polyhedra = args.shape in ("cube", "tetrahedron", "octahedron", "irregular")
+    if args.three_d and args.shape == "polygon":
+        raise InputError("silo.shape", "polygon with --3d", "disk (spheres), cube, tetrahedron, octahedron or "
+                         "irregular (convex polyhedra) for the 3D silo")
+    if polyhedra and not args.three_d:
+        raise InputError("silo.shape", f"{args.shape} without --3d", "disk or polygon in 2D; polyhedra with --3d")
     if args.three_d and args.contact_model != "linear":
         raise InputError("silo.contact_model", f"{args.contact_model} with --3d", "linear for the 3D silo")
     if args.three_d and args.hopper_walls != "cone":
@@ -509,8 +513,10 @@ def _cmd_grains_silo(args) -> int:
         if args.three_d:
             r = ex.silo_discharge_3d(ratio, silo_ratio=args.width_ratio, fill_ratio=args.fill_ratio,
                                      diameter=args.diameter_m, friction=args.friction, target_exits=args.target_exits,
-                                     seed=args.seed, progress=not args.quiet, hopper_angle=args.hopper_angle)
-            unit, what = "kg/s", "spheres"
+                                     seed=args.seed, progress=not args.quiet, hopper_angle=args.hopper_angle,
+                                     shape=args.shape if polyhedra else "sphere",
+                                     plate_thickness=args.plate_thickness)
+            unit, what = "kg/s", f"{args.shape} grains" if polyhedra else "spheres"
         else:
             r = ex.silo_discharge(ratio, width_ratio=args.width_ratio, fill_ratio=args.fill_ratio,
                                   diameter=args.diameter_m, friction=args.friction, target_exits=args.target_exits,
@@ -750,9 +756,13 @@ def build_parser() -> argparse.ArgumentParser:
                      "3D: max(2.5 D0/d, D0/d + 12))")
     grs.add_argument("--fill-ratio", type=float, help="fill height / d, held constant (default 1.2 widths)")
     grs.add_argument("--diameter-m", type=float, default=1.0e-3, help="mean disk diameter (uniform +-10 %%)")
-    grs.add_argument("--shape", choices=("disk", "polygon"), default="disk",
+    grs.add_argument("--shape", choices=("disk", "polygon", "cube", "tetrahedron", "octahedron", "irregular"),
+                     default="disk",
                      help="2D grains: disks, or irregular convex pentagons and hexagons (d their circumscribed "
-                          "diameter) through a slotted floor")
+                          "diameter) through a slotted floor; with --3d: disk (spheres) or convex polyhedra (d their "
+                          "equivalent diameter) through an orifice plate")
+    grs.add_argument("--plate-thickness", type=float, default=0.5,
+                     help="3D polyhedra: the orifice plate's thickness / d (its hole a short cylinder)")
     grs.add_argument("--hopper-angle", type=float, help="a hopper of this half-angle from the vertical [deg] instead "
                      "of the flat floor: a V in 2D (its walls take --wall-friction), a cone with --3d")
     grs.add_argument("--hopper-walls", choices=("cone", "polyline"), default="cone",

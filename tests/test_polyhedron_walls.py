@@ -132,3 +132,18 @@ def test_min_gap_is_a_lower_bound_inside_a_plates_hole():
     plate = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0), hole_radius=hole, thickness=thickness)
     dem = DEM(p, LINEAR, walls=[plate])
     assert dem.min_gap() == pytest.approx(hole - p.radius[0])
+
+
+def test_cli_discharges_cubes_from_a_3d_silo(tmp_path):
+    from damcrack.cli import main
+
+    out = tmp_path / "silo"
+    assert main(["grains", "silo", "--3d", "--shape", "cube", "--orifice-ratio", "4", "--width-ratio", "8",
+                 "--fill-ratio", "4", "--target-exits", "10", "--out", str(out), "--quiet"]) == 0
+    run = json.loads((out / "silo.json").read_text())["runs"][0]
+    assert run["shape"] == "cube" and run["exits"] >= 10 and run["rate"] > 0
+    assert 0.3 < run["solid_fraction"] < 0.75 and run["worst_overlap"] < 0.25
+    # polyhedra need a plate that has a thickness; polygons are 2D
+    assert main(["grains", "silo", "--3d", "--shape", "cube", "--plate-thickness", "0", "--orifice-ratio", "4",
+                 "--out", str(out), "--quiet"]) == 2
+    assert main(["grains", "silo", "--shape", "cube", "--orifice-ratio", "4", "--out", str(out), "--quiet"]) == 2

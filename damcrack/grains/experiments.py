@@ -338,9 +338,16 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
                       friction: float = 0.5, restitution: float = 0.5, steps_per_contact: int = 25,
                       max_overlap_fraction: float = 0.02, transient: float = 15.0, window: float = 80.0,
                       target_exits: int = 400, min_window: float = 5.0, g: float = 9.81, seed: int = 3,
-                      progress: bool = False, hopper_angle: float | None = None) -> dict:
+                      progress: bool = False, hopper_angle: float | None = None, shape: str = "sphere",
+                      plate_thickness: float = 0.5) -> dict:
     """Discharge of a flat-bottomed cylindrical silo of spheres through a round orifice (3D) at
     constant fill height: Beverloo's W = C rho_b sqrt(g) (D0 - k d)^(5/2).
+
+    ``shape``: "sphere", or convex polyhedra ("cube", "tetrahedron", "octahedron", "irregular":
+    :func:`~damcrack.grains.packing.polyhedron_grain`, d their equivalent diameter) with the
+    polyhedron contact; their floor is a plate ``plate_thickness`` d thick (its hole a short
+    cylinder; spheres see the plane and the rim), the cylinder, plate and cone as their prisms
+    and pyramid (:func:`~damcrack.grains.polyhedron_contacts.revolved_overlap`).
 
     ``hopper_angle`` (degrees from the vertical, 5 to 85): a conical hopper instead of the flat
     floor (the PREX chamber's is 45 deg), a cone wall from the orifice's rim at z = 0 up to the
@@ -367,9 +374,16 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
     if not (fill_ratio >= 4.0):
         raise InputError("silo.fill_ratio", f"{fill_ratio:g}", ">= 4 diameters")
     if not (target_exits >= 10):
-        raise InputError("silo.target_exits", f"{target_exits}", ">= 10 spheres")
+        raise InputError("silo.target_exits", f"{target_exits}", ">= 10 grains")
     if hopper_angle is not None and not (5.0 <= hopper_angle <= 85.0):
         raise InputError("silo.hopper_angle", f"{hopper_angle:g} deg", "5 to 85 deg from the vertical")
+    from .packing import POLYHEDRON_SHAPES, polyhedron_grain
+    from .particles import polyhedron_properties
+
+    if shape != "sphere" and shape not in POLYHEDRON_SHAPES:
+        raise InputError("silo.shape", shape, "sphere, or " + "|".join(POLYHEDRON_SHAPES) + " (3D)")
+    if shape != "sphere" and not plate_thickness > 0:
+        raise InputError("silo.plate_thickness", f"{plate_thickness:g} d", "> 0 d for polyhedra")
     R, H, D0 = 0.5 * silo_ratio * d, fill_ratio * d, orifice_ratio * d
     v_mean = math.pi / 6 * d**3 * (1 + polydispersity**2 / 4)
     # a hopper: its height, and the frustum's volume below the fill (as a height of the cylinder)
@@ -378,11 +392,33 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
     h0 = (H + frustum) * 0.62 / 0.35  # a loose start at solid fraction 0.35 (above the hopper, if any)
     n_box = int(round(0.35 * (2 * R) ** 2 * h0 / v_mean))
     radius = 0.5 * d * (1 + polydispersity * (rng.random(n_box) - 0.5))
-    r_max = float(radius.max())
-    box = random_packing(radius, (2 * R, 2 * R, h0), periodic=(False, False, False), lo=(-R, -R, 0.0), rng=rng,
+    corners = props = None
+    reach = radius  # the loose start's spheres: the grains' circumscribed ones
+    if shape != "sphere":
+        if shape == "irregular":
+            corners = [polyhedron_grain(shape, 2 * r, rng) for r in radius]
+        else:
+            unit = polyhedron_grain(shape, 1.0)
+            corners = [unit * (2 * r) for r in radius]
+        props = [polyhedron_properties(v) for v in corners]
+        reach = np.array([pr["circumradius"] for pr in props])
+        # the circumscribed spheres at the spheres' 0.35 fraction: a taller loose column
+        h0 *= float((reach**3).sum() / (radius**3).sum())
+    r_max = float(reach.max())
+    box = random_packing(reach, (2 * R, 2 * R, h0), periodic=(False, False, False), lo=(-R, -R, 0.0), rng=rng,
                          overlap_tolerance=1e-4)
     inside = np.hypot(box.position[:, 0], box.position[:, 1]) < R - box.radius
-    part = Particles(box.position[inside].copy(), box.radius[inside], density, False, ndim=3)
+    if shape == "sphere":
+        part = Particles(box.position[inside].copy(), box.radius[inside], density, False, ndim=3)
+    else:
+        # random_packing sorts its spheres spatially: pair each hull with its own sphere again
+        order = np.argsort(box.radius, kind="stable")
+        grain_of = np.empty(n_box, np.int64)
+        grain_of[order] = np.argsort(reach, kind="stable")
+        keep = np.flatnonzero(inside)
+        part = Particles.polyhedra(box.position[keep].copy(), [corners[grain_of[k]] for k in keep], density,
+                                   orientation=rng.normal(size=(keep.size, 4)),
+                                   properties=[props[grain_of[k]] for k in keep])
     part.position[:, 2] += h_c
     n = part.count
     m_mean = float(part.mass.mean())
@@ -404,7 +440,8 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
     settle_steps = _settle(fill, t_unit, n, 1e-4 * m_mean * g * d, f"silo 3D D0/d={orifice_ratio:g}: settling",
                            progress)
     surface = float(np.quantile(part.position[:, 2], 0.99))  # the settled fill height, held by the refill
-    floor = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0), hole_radius=0.5 * D0)
+    floor = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0), hole_radius=0.5 * D0,
+                    thickness=plate_thickness * d)
     dem = DEM(part, mat, walls=[wall] + (hopper or [floor]), gravity=(0.0, 0.0, -g), overlap_tolerance=0.25)
     dem.dt = dem.contact_time / steps_per_contact
     z_lo, z_hi = h_c + 0.4 * (surface - h_c), h_c + 0.7 * (surface - h_c)
@@ -416,15 +453,18 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
     def near_orifice(pos):
         return np.flatnonzero((np.hypot(pos[:, 0], pos[:, 1]) < 1.5 * D0) & (pos[:, 2] < 2.0 * D0))
 
+    volume = part.volume
+
     def solid_fraction(pos):
         sel = (np.hypot(pos[:, 0], pos[:, 1]) < 0.5 * R) & (pos[:, 2] > z_lo) & (pos[:, 2] < z_hi)
-        return float(4 / 3 * np.pi * (part.radius[sel] ** 3).sum() / window_volume)
+        return float(volume[sel].sum() / window_volume)
 
     res = _discharge(dem, 3, d, g, transient, window, target_exits, refill, near_orifice, solid_fraction, rng,
-                     f"silo 3D D0/d={orifice_ratio:g}", "sphere", progress, min_window=min_window)
+                     f"silo 3D D0/d={orifice_ratio:g}", shape, progress, min_window=min_window)
     t = res["t"]
     return {"orifice_ratio": float(orifice_ratio), "silo_ratio": silo_ratio, "fill_ratio": fill_ratio,
-            "hopper_angle": hopper_angle, "hopper_height": h_c, "diameter": d, "density": density, "rate": res["rate"], "rate_error": res["rate_error"],
+            "hopper_angle": hopper_angle, "hopper_height": h_c, "diameter": d, "density": density, "shape": shape,
+            "rate": res["rate"], "rate_error": res["rate_error"],
             "solid_fraction": res["solid_fraction"], "exits": res["exits"], "clogs": res["clogs"],
             "measured_time": float(t[-1]) if t.size else 0.0, "particles": n,
             "steps": int(settle_steps + dem.steps), "worst_overlap": float(dem.stats.worst_overlap)}
