@@ -717,15 +717,17 @@ def test_polyhedron_inputs():
     assert auto.constraint_mode == "exact"  # a fixed bed with implicit viscosity, as for spheres
     from damcrack.grains.contacts import ContactMaterial
 
-    # polyhedra take contacts (polyhedron_contacts); mixed with spheres they are refused
+    # polyhedra take contacts (polyhedron_contacts), with spheres in the set too (the linear law)
     mixed = Particles.concatenate([Particles.polyhedra([[0.8e-3] * 3], cube, 2000.0),
-                                   Particles(np.array([[1.7e-3] * 3]), 0.3e-3, 2000.0, False)])
-    with pytest.raises(InputError, match="contacts"):
-        FlowSolver(g3, fl, mixed, contacts=ContactMaterial(model="linear", normal_stiffness=10.0))
+                                   Particles(np.array([[2.2e-3] * 3]), 0.3e-3, 2000.0, False)])
+    both = FlowSolver(Grid((40, 40, 40), 1e-4), fl, mixed, contacts=ContactMaterial(model="linear",
+                                                                                     normal_stiffness=10.0))
+    assert both.dem.polyhedra
     from damcrack.grains.dem import DEM
 
-    with pytest.raises(InputError, match="contacts"):  # the DEM alone, too
-        DEM(mixed, ContactMaterial(model="linear", normal_stiffness=10.0))
+    with pytest.raises(InputError) as err:  # a sphere's contact is on its depth: no volume law
+        DEM(mixed, ContactMaterial(model="overlap-volume", normal_stiffness=1e10))
+    assert err.value.field == "contacts.model"
     with_contacts = FlowSolver(Grid((40, 40, 40), 1e-4), fl, Particles.polyhedra([[2e-3] * 3], cube, 2000.0),
                                contacts=ContactMaterial(model="linear", normal_stiffness=10.0))
     assert with_contacts.dem.polyhedra
