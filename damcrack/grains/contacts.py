@@ -256,8 +256,9 @@ class Wall:
     wall in contact also holds is one contact, not two (:func:`wall_forces`).
     ``facets``: for polyhedra, the sides of the regular prism (cylinder) or pyramid (cone) tangent
     to the surface that stands for it (:func:`~damcrack.grains.polyhedron_contacts.revolved_overlap`);
-    0 (the default) chooses them so that its corners lie within 1e-3 of the smallest grain's
-    inscribed radius of the surface. Spheres see the exact surface. ``thickness``: a plane with a
+    0 (the default) chooses the fewest, and at least 720 (normals within 0.25 deg), whose corners
+    lie within 1e-3 of the smallest grain's inscribed radius of the surface. Spheres see the
+    exact surface. ``thickness``: a plane with a
     hole is, for polyhedra, a plate that thick below its plane (its hole a short cylinder, as
     its prism of ``facets`` sides); spheres see the plane and the hole's rim.
     """

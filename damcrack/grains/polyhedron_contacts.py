@@ -1076,35 +1076,22 @@ def _pair_row(i, pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, count
             if delta <= 0.0:
                 hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
                 continue
-            fx, fy, fz, fn, ep, depth = volume_force(prm, delta, 1.0, nx, ny, nz, cx - pos[i, 0], cy - pos[i, 1],
-                                                     cz - pos[i, 2], cx - xjx, cy - xjy, cz - xjz, vel[i, 0],
-                                                     vel[i, 1], vel[i, 2], omega[i, 0], omega[i, 1], omega[i, 2],
-                                                     vel[j, 0], vel[j, 1], vel[j, 2], omega[j, 0], omega[j, 1],
-                                                     omega[j, 2], 1.0 / im, hist, k, dt)
-            out[k, 0] = fx
-            out[k, 1] = fy
-            out[k, 2] = fz
-            out[k, 3] = cx
-            out[k, 4] = cy
-            out[k, 5] = cz
-            out[k, 6] = fn
-            out[k, 7] = ep
-            out[k, 8] = depth
-            out[k, 9] = 1.0
-            continue
-        sep = separating_face(wv, nvert, wn, wd, nplanes, i, j, sx, sy, sz, int(hist[k, 3]))
-        if sep != 0:
-            hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
-            hist[k, 3] = sep
-            continue
-        hist[k, 3] = 0.0
-        vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = pair_overlap(wv, loops, counts, nplanes, wn, wd, i, j, sx, sy,
-                                                                     sz, pos[i, 0], pos[i, 1], pos[i, 2], radius[i],
-                                                                     tol, F, C, T, cap, ang)
-        if vol <= 0.0:
-            hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
-            continue
-        nx, ny, nz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, dx, dy, dz)
+            vol = delta  # on the linear law, V / A_c with A_c = 1 is the depth
+            area = 1.0
+        else:
+            sep = separating_face(wv, nvert, wn, wd, nplanes, i, j, sx, sy, sz, int(hist[k, 3]))
+            if sep != 0:
+                hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
+                hist[k, 3] = sep
+                continue
+            hist[k, 3] = 0.0
+            vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = pair_overlap(wv, loops, counts, nplanes, wn, wd, i, j, sx,
+                                                                         sy, sz, pos[i, 0], pos[i, 1], pos[i, 2],
+                                                                         radius[i], tol, F, C, T, cap, ang)
+            if vol <= 0.0:
+                hist[k, 0] = hist[k, 1] = hist[k, 2] = 0.0
+                continue
+            nx, ny, nz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, dx, dy, dz)
         fx, fy, fz, fn, ep, delta = volume_force(prm, vol, area, nx, ny, nz, cx - pos[i, 0], cy - pos[i, 1],
                                                  cz - pos[i, 2], cx - xjx, cy - xjy, cz - xjz, vel[i, 0], vel[i, 1],
                                                  vel[i, 2], omega[i, 0], omega[i, 1], omega[i, 2], vel[j, 0],
