@@ -552,6 +552,26 @@ def _cmd_grains_silo(args) -> int:
     return 0
 
 
+def _cmd_grains_sieve(args) -> int:
+    from . import io
+    from .grains import experiments as ex
+
+    runs = []
+    for ratio in args.size_ratio:
+        r = ex.dry_sieving(ratio, fines=args.fines, filter_shape=args.filter_shape, diameter=args.diameter_m,
+                           friction=args.friction, seed=args.seed, progress=not args.quiet)
+        runs.append(r)
+        if not args.quiet:
+            print(f"D/d = {ratio:g}: {r['passed_fraction']:.0%} of {r['fines']} fines through a {args.filter_shape} bed "
+                  f"{r['bed_depth_D']:.1f} D deep; held ones at a median {r['median_retained_depth_D']:.2f} D; settled "
+                  f"{r['settled']} after {r['time']:.3g} s")
+    out = Path(args.out)
+    io.write_json(out / "sieve.json", {"runs": runs, "friction": args.friction, "filter_shape": args.filter_shape})
+    if not args.quiet:
+        print(f"wrote {out / 'sieve.json'}")
+    return 0
+
+
 def _cmd_grains_pack(args) -> int:
     import numpy as np
 
@@ -778,6 +798,18 @@ def build_parser() -> argparse.ArgumentParser:
     grs.add_argument("--out", default="results/grains/silo")
     grs.add_argument("--quiet", action="store_true")
     grs.set_defaults(func=_cmd_grains_silo)
+    grv = gsub.add_parser("sieve", help="DEM dry sieving: base-soil spheres dropped through still water onto a fixed "
+                          "random filter bed; the fraction that passes and the depths of the held ones")
+    grv.add_argument("--size-ratio", type=float, nargs="+", default=[3.0, 5.0, 7.0], help="D / d values")
+    grv.add_argument("--fines", type=int, default=100)
+    grv.add_argument("--filter-shape", choices=("sphere", "cube", "tetrahedron", "octahedron", "irregular"),
+                     default="sphere", help="the filter grains (polyhedra: D their equivalent diameter)")
+    grv.add_argument("--diameter-m", type=float, default=1.0e-3, help="filter grain diameter D")
+    grv.add_argument("--friction", type=float, default=0.5)
+    grv.add_argument("--seed", type=int, default=1)
+    grv.add_argument("--out", default="results/grains/sieve")
+    grv.add_argument("--quiet", action="store_true")
+    grv.set_defaults(func=_cmd_grains_sieve)
     grh = gsub.add_parser("heap", help="DEM angle of repose: spheres poured onto a fixed base (periodic slab)")
     grh.add_argument("--friction", type=float, default=0.5)
     grh.add_argument("--rolling-friction", type=float, default=0.0)

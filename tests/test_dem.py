@@ -492,3 +492,23 @@ def test_checkpoint_keeps_contact_springs(tmp_path):
         b.step()
     assert np.allclose(b.particles.position, a.particles.position, rtol=0, atol=1e-15)
     assert np.allclose(b.particles.omega, a.particles.omega, rtol=0, atol=1e-12)
+
+
+def test_dry_sieving_passes_fines_below_the_throat_bound(tmp_path):
+    """Frictionless fines of D/7 (below the touching-spheres throat, 0.1547 D) all pass a fixed bed;
+    D/3 fines stay in its top (dem.dry_sieving, slow, runs 100 fines on a 6 x 6 D bed)."""
+    import json
+
+    from damcrack.cli import main
+    from damcrack.grains import experiments as ex
+
+    small = ex.dry_sieving(7.0, fines=30, friction=0.0, lateral_ratio=5.0, bed_ratio=3.0)
+    assert small["passed_fraction"] == 1.0 and small["settled"]
+    big = ex.dry_sieving(3.0, fines=30, friction=0.0, lateral_ratio=5.0, bed_ratio=3.0)
+    assert big["passed_fraction"] == 0.0 and big["median_retained_depth_D"] < 1.5
+    out = tmp_path / "sieve"
+    assert main(["grains", "sieve", "--size-ratio", "3", "--fines", "10", "--friction", "0", "--out", str(out),
+                 "--quiet"]) == 0
+    run = json.loads((out / "sieve.json").read_text())["runs"][0]
+    assert run["passed_fraction"] == 0.0 and len(run["retained_depth_D"]) == 10
+    assert main(["grains", "sieve", "--size-ratio", "0.5", "--out", str(out), "--quiet"]) == 2

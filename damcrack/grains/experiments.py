@@ -1650,3 +1650,88 @@ def resting_on_mesh_joint(kind: str = "triangles", x: float = 0.0, radius: float
         expected = weight / stiffness
     return {"overlap": overlap, "expected": expected, "wall_contacts": int(dem.stats.wall_contacts),
             "drift": float(abs(p.position[0, 0] - (x if kind != "valley" else 0.0)))}
+
+
+def dry_sieving(size_ratio: float, fines: int = 100, filter_shape: str = "sphere", diameter: float = 1.0e-3,
+                lateral_ratio: float = 6.0, bed_ratio: float = 5.0, friction: float = 0.5, restitution: float = 0.3,
+                density: float = 2500.0, terminal_velocity: float = 0.1, g: float = 9.81, seed: int = 1,
+                max_time: float = 1.0, progress: bool = False) -> dict:
+    """Base-soil spheres of diameter d = D / ``size_ratio`` dropped onto a static random bed of
+    filter grains of diameter D (spheres, or ``filter_shape`` cube|tetrahedron|octahedron|
+    irregular of equivalent diameter D), through still water (a background drag with
+    ``terminal_velocity``), with friction: which of them pass the bed and which it retains.
+
+    The bed is poured by DEM (:func:`~damcrack.grains.packing.gravity_deposition` or
+    :func:`~damcrack.grains.packing.polyhedron_deposition`, ``lateral_ratio`` D square and
+    periodic, about ``bed_ratio`` D deep), then held fixed with its floor removed; the fines start
+    at random in a loose layer above it, at rest. A fine is counted as passed once 2 d below the
+    bed's lowest point. Geometry gives one bound (Bridgwater & Ingram 1971; the free-sifting
+    regime): the narrowest throat of a packing of equal touching spheres is the gap of three
+    mutually touching spheres, which passes a sphere of (2/sqrt(3) - 1) D = 0.1547 D, so above
+    size ratio 6.46 nothing can be held by the geometry alone. Runs until every fine has passed
+    or come to rest (speed below 1e-3 sqrt(g d)), or ``max_time``. Returns the passed fraction,
+    the fines' final depths below the bed's top (in D), the run's figures."""
+    from .dem import DEM, DomainBox
+    from .packing import POLYHEDRON_SHAPES, gravity_deposition, polyhedron_deposition, random_packing
+
+    if not size_ratio > 1.0:
+        raise InputError("sieving.size_ratio", f"{size_ratio:g}", "> 1 (D / d)")
+    if filter_shape != "sphere" and filter_shape not in POLYHEDRON_SHAPES:
+        raise InputError("sieving.filter_shape", filter_shape, "sphere or " + "|".join(POLYHEDRON_SHAPES))
+    if fines < 1:
+        raise InputError("sieving.fines", f"{fines}", ">= 1")
+    rng = np.random.default_rng(seed)
+    D = float(diameter)
+    d = D / size_ratio
+    side = lateral_ratio * D
+    n_bed = max(1, int(round(0.6 * side * side * bed_ratio * D / (math.pi / 6 * D**3))))
+    if filter_shape == "sphere":
+        pack, _ = gravity_deposition(np.full(n_bed, 0.5 * D), (side, side), friction=friction, rough_floor=False,
+                                     rng=rng)
+        bed = Particles(pack.position, pack.radius, density, True)
+        bottom = float((pack.position[:, 2] - pack.radius).min())
+        top = float((pack.position[:, 2] + pack.radius).max())
+    else:
+        res = polyhedron_deposition(filter_shape, D, n_bed, (side, side), friction=friction, rng=rng)
+        bed = res["particles"].copy()
+        bed.fixed[:] = True
+        bed.velocity[:] = 0.0
+        bed.omega[:] = 0.0
+        low, high = res["geometry"].extent(2)
+        bottom, top = float(low.min()), float(high.max())
+    # the fines: a loose layer above the bed (spheres at 10 % in a slab), at rest
+    layer = max(4.0 * d, fines * (math.pi / 6 * d**3) / (0.1 * side * side))
+    loose = random_packing(np.full(fines, 0.5 * d), (side, side, layer), periodic=(True, True, False),
+                           lo=(0.0, 0.0, top + d), rng=rng, overlap_tolerance=1e-4)
+    base = Particles(loose.position, loose.radius, density, False)
+    part = Particles.concatenate([bed, base]) if filter_shape != "sphere" else Particles(
+        np.vstack([bed.position, base.position]), np.concatenate([bed.radius, base.radius]), density,
+        np.concatenate([bed.fixed, base.fixed]))
+    fine = np.arange(bed.count, part.count)
+    m_fine = float(density * math.pi / 6 * d**3)
+    k = m_fine * (2.0 * terminal_velocity) ** 2 / (0.02 * 0.5 * d) ** 2  # impacts at twice v_t: 2 % of r
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=k, restitution=restitution, friction=friction)
+    # the passed fines fall on below the bed (at most v_t max_time): a box that holds them
+    below = 2.0 * D + 1.5 * terminal_velocity * max_time
+    box = DomainBox((0.0, 0.0, bottom - below), (side, side, top - bottom + layer + below + 4 * D),
+                    (True, True, False))
+    dem = DEM(part, mat, box=box, gravity=(0.0, 0.0, -g), drag=g / terminal_velocity)
+    still = 1e-3 * math.sqrt(g * d)
+    passed_level = bottom - 2.0 * d
+
+    def done(dm):  # every fine through the bed, or at rest in it
+        moving = np.linalg.norm(part.velocity[fine], axis=1) > still
+        return bool(dm.time > 0.05 and not (moving & (part.position[fine, 2] >= passed_level)).any())
+
+    chunk = max(1, int(0.005 / dem.dt))
+    dem.run(max_time, chunk=chunk, callback=done, progress=progress)
+    z = part.position[fine, 2]
+    passed = z < passed_level
+    depth = (top - z[~passed]) / D
+    return {"size_ratio": float(size_ratio), "filter_shape": filter_shape, "fines": int(fines),
+            "passed_fraction": float(passed.mean()), "retained_depth_D": depth.tolist(),
+            "median_retained_depth_D": float(np.median(depth)) if depth.size else math.nan,
+            "bed_grains": int(bed.count), "bed_depth_D": (top - bottom) / D, "time": dem.time, "steps": dem.steps,
+            "settled": bool(dem.time < max_time), "worst_overlap": float(dem.stats.worst_overlap),
+            "throat_bound_ratio": 1.0 / (2.0 / math.sqrt(3.0) - 1.0)}
+

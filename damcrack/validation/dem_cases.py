@@ -932,6 +932,38 @@ def mixed_polyhedra():
     return rows
 
 
+@case("dem.dry_sieving", quick=False)
+def dry_sieving():
+    """Base-soil spheres dropped through still water onto a fixed random bed of filter spheres
+    (D, 6 x 6 D, about 5 D deep), without friction: above the size ratio D/d = 6.46 every throat
+    passes them (the free-sifting regime); at D/d = 3, inside Terzaghi's retention (D15F/d85B
+    <= 4), the bed's top holds them. With friction, fines above 6.46 wedge in the crevices."""
+    name = "dem.dry_sieving"
+    rows = []
+    bound = "throat of three touching spheres, (2/sqrt(3) - 1) D = 0.1547 D: nothing smaller is held by geometry " \
+            "(Bridgwater & Ingram 1971, the free-sifting regime D/d > 6.46)"
+    out = ex.dry_sieving(7.0, friction=0.0)
+    rows.append(Row(name, "100 fines, D/d = 7, frictionless: fraction through the bed", out["passed_fraction"], 1.0, "-",
+                    "above 0.99", bool(out["passed_fraction"] > 0.99 and out["settled"]), bound,
+                    f"bed of {out['bed_grains']} spheres {out['bed_depth_D']:.2f} D deep; {out['time']:.3f} s, "
+                    f"{out['steps']} steps; worst overlap {out['worst_overlap']:.1%}"))
+    out = ex.dry_sieving(3.0, friction=0.0)
+    rows.append(Row(name, "the same, D/d = 3: fraction through the bed", out["passed_fraction"], 0.0, "-",
+                    "below 0.05", bool(out["passed_fraction"] < 0.05 and out["median_retained_depth_D"] < 1.5),
+                    "Terzaghi's retention (D15F / d85B <= 4): held in the bed's top",
+                    f"median depth of the held fines {out['median_retained_depth_D']:.2f} D below the top"))
+    out = ex.dry_sieving(5.0, friction=0.0)
+    rows.append(Row(name, "the same, D/d = 5 (between the two): fraction through the bed", out["passed_fraction"],
+                    0.0, "-", "comparison only", True, "no closed form between the two bounds",
+                    f"median depth of the held fines {out['median_retained_depth_D']:.2f} D", kind="comparison"))
+    out = ex.dry_sieving(7.0, friction=0.5)
+    rows.append(Row(name, "D/d = 7 with friction 0.5: fraction through the bed", out["passed_fraction"], 1.0, "-",
+                    "comparison only", True, "the frictionless bound above; friction holds fines wedged in the "
+                    "crevices between two grains, under the water's drag",
+                    f"median depth of the held fines {out['median_retained_depth_D']:.2f} D", kind="comparison"))
+    return rows
+
+
 @case("dem.polyhedron_packing", quick=False)
 def polyhedron_packing():
     """Cubes poured by the polyhedron DEM (240 grains, three pours each at friction 0.5 and 0.1,
