@@ -127,7 +127,6 @@ def test_refused_laws(change, field):
 
 
 @pytest.mark.parametrize("wall, field", [
-    (ct.Wall("cylinder", radius=1e-2, inside=False), "walls.kind"),
     (ct.Wall("triangle", vertices=((0, 0, 0), (1, 0, 0), (0, 1, 0))), "walls.kind"),
     (ct.Wall("plane", hole_radius=1e-3), "walls.plane.thickness"),  # a plate with a hole needs its thickness
 ])

@@ -21,7 +21,7 @@ CUBE = px.box_vertices(SIDE, SIDE, SIDE)
 LINEAR = ct.ContactMaterial(model="linear", normal_stiffness=1.0e4, restitution=0.3, friction=0.5)
 
 
-@pytest.mark.parametrize("kind", ["cylinder", "cone", "orifice"])
+@pytest.mark.parametrize("kind", ["cylinder", "cone", "orifice", "post"])
 def test_wedge_clipping_matches_qhull(kind):
     out = px.curved_walls_against_qhull(kind, trials=30, seed=11)
     assert out["overlapping"] > 15 and out["wrong_empty"] == 0
@@ -147,3 +147,12 @@ def test_cli_discharges_cubes_from_a_3d_silo(tmp_path):
     assert main(["grains", "silo", "--3d", "--shape", "cube", "--plate-thickness", "0", "--orifice-ratio", "4",
                  "--out", str(out), "--quiet"]) == 2
     assert main(["grains", "silo", "--shape", "cube", "--orifice-ratio", "4", "--out", str(out), "--quiet"]) == 2
+
+
+def test_min_gap_is_a_lower_bound_next_to_a_post():
+    # the post's prism reaches R / cos(pi / M): a grain over a corner is nearer than the circle says
+    R = 2e-3
+    p = Particles.polyhedra([[0.0, 0.0, R + 0.9e-3]], CUBE, 2500.0)
+    dem = DEM(p, LINEAR, walls=[ct.Wall("cylinder", axis=(1.0, 0.0, 0.0), radius=R, inside=False)])
+    m = dem.wall_array[0, 10]
+    assert dem.min_gap() == pytest.approx(0.9e-3 - p.radius[0] - R * (1 / math.cos(math.pi / m) - 1))

@@ -673,6 +673,10 @@ class DEM:
             # which is not a lower bound inside the hole's depth; the bound max(zeta, -t - zeta,
             # r_h - rho) is (every point of the plate has -t <= zeta <= 0 and rho >= r_h)
             plate = (walls[:, 0] == ct.PLANE) & (walls[:, 7] > 0) & (walls[:, 11] < walls[:, 12])
+            post = (walls[:, 0] == ct.CYLINDER) & (walls[:, 8] < 0)
+            if post.any():  # a post's prism reaches R / cos(pi / M) from the axis: that circle bounds it
+                walls = walls.copy()
+                walls[post, 7] /= np.cos(np.pi / walls[post, 10])
         gap = float(_min_gap(p.position, p.radius, p.fixed, self.start, self.nbr, self.box_len, self.periodic,
                              np.ascontiguousarray(walls[~plate]), self.skin))
         free = ~p.fixed
@@ -872,7 +876,7 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
 def _check_polyhedron_contacts(material: ct.ContactMaterial, walls, mixed: bool = False) -> None:
     """What the polyhedron contact supports: the volume laws (linear on the mean depth, the
     report's overlap-volume), sliding friction, plane walls (with a hole: a plate of a given
-    thickness), cylinders holding the grains and cones (hoppers); with spheres in the set
+    thickness), cylinders (holding the grains, or posts) and cones (hoppers); with spheres in the set
     (``mixed``), the linear law only (a sphere's contacts are on its depth)."""
     if material.model not in ("linear", "overlap-volume"):
         raise InputError("contacts.model", f"{material.model} with polyhedra",
@@ -888,11 +892,10 @@ def _check_polyhedron_contacts(material: ct.ContactMaterial, walls, mixed: bool 
         raise InputError("contacts.lubrication", "the lubrication correction is written for spheres",
                          "false for polyhedra")
     for w in walls:
-        if not (w.kind == "plane" or (w.kind == "cylinder" and w.inside) or w.kind == "cone"):
-            what = {"cylinder": "cylinder with the grains outside (a post)"}.get(w.kind, w.kind)
-            raise InputError("walls.kind", f"{what} with polyhedra",
-                             "planes (a hole: a plate of a given thickness), cylinders holding the grains (inside) "
-                             "and cones, for polyhedra")
+        if w.kind not in ("plane", "cylinder", "cone"):
+            raise InputError("walls.kind", f"{w.kind} with polyhedra",
+                             "planes (a hole: a plate of a given thickness), cylinders (holding the grains, or "
+                             "posts) and cones, for polyhedra")
         if w.kind == "plane" and w.hole_radius > 0 and not w.thickness > 0:
             raise InputError("walls.plane.thickness", f"{w.thickness} (a plane with a hole, for polyhedra)",
                              "> 0 m: the plate's thickness below the plane (its hole a short cylinder)")

@@ -577,7 +577,8 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
     row of the packed walls; its facet count M in column 10): a cylinder holding the grains (the
     solid rho > R about the axis; only between the axial distances in columns 11 and 12 if they
     are in order: so also a plate with a round hole, the plane's normal the axis, the hole's
-    radius R, its thickness below the plane) or a cone (apex o, axis u into it, half-angle a; the solid
+    radius R, its thickness below the plane), a post (a cylinder with the grains outside: the
+    solid inside the prism, alpha 0, beta +1, gamma R, each wedge a sector of it) or a cone (apex o, axis u into it, half-angle a; the solid
     outside it between the axial distances z_min and z_max, so its ends are rims). The surface
     is taken as the regular M-sided prism or pyramid tangent to it along M lines at azimuths
     phi_k = 2 pi k / M: facet k's plane is m_k . (x - o) = gamma with m_k = alpha u + beta
@@ -601,10 +602,11 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
     m_facets = int(walls[w, 10])
     # a plane with a hole: a plate (its axial range below the plane in columns 11 and 12) outside
     # a cylinder of the hole's radius about the normal through the hole's centre
+    post = kind == ct.CYLINDER and walls[w, 8] < 0.0  # the grains outside: the solid inside the prism
     if kind == ct.CYLINDER or kind == ct.PLANE:
         alpha = 0.0
-        beta = -1.0
-        gamma = -walls[w, 7]
+        beta = 1.0 if post else -1.0
+        gamma = walls[w, 7] if post else -walls[w, 7]
         z_lo = -1e300
         z_hi = 1e300
         if walls[w, 11] < walls[w, 12]:  # a length of the cylinder only (the radial porosity's rings)
@@ -632,6 +634,21 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
     lim = alpha * zc - gamma - reach
     span = -beta * rho
     dphi = 2.0 * math.pi / m_facets
+    if post:
+        # the prism lies within R / cos(pi / M) of the axis; the ball reaches the sectors within
+        # asin(reach / rho) of its azimuth (all of them if it holds the axis)
+        if rho - reach >= walls[w, 7] / math.cos(0.5 * dphi):
+            return 0
+        if rho <= reach:
+            k_first = 0
+            k_count = m_facets
+        else:
+            theta = math.asin(reach / rho) + 0.5 * dphi
+            k_first = int(math.ceil((phi_c - theta) / dphi))
+            k_count = min(int(math.floor((phi_c + theta) / dphi)) - k_first + 1, m_facets)
+        return _wedge_runs(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reach, tol, F, C, T, cap, ang,
+                           runs, alpha, beta, gamma, z_lo, z_hi, k_first, k_count, m_facets, ox, oy, oz, ux, uy, uz,
+                           e1x, e1y, e1z, e2x, e2y, e2z)
     if (span <= 0.0 and lim >= 0.0) or (span > 0.0 and lim >= span):
         return 0
     # the facets that a corner lies beyond, as for the ball: corner v is beyond facet k when
@@ -668,6 +685,18 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
         k_count = min(int(math.floor((phi_c + hi) / dphi)) - k_first + 1, m_facets)
         if k_count <= 0:
             return 0
+    return _wedge_runs(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reach, tol, F, C, T, cap, ang, runs,
+                       alpha, beta, gamma, z_lo, z_hi, k_first, k_count, m_facets, ox, oy, oz, ux, uy, uz, e1x, e1y,
+                       e1z, e2x, e2y, e2z)
+
+
+@njit(cache=True)
+def _wedge_runs(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reach, tol, F, C, T, cap, ang, runs, alpha,
+                beta, gamma, z_lo, z_hi, k_first, k_count, m_facets, ox, oy, oz, ux, uy, uz, e1x, e1y, e1z, e2x, e2y,
+                e2z):
+    """The wedges k_first ... k_first + k_count - 1 (mod M) of :func:`revolved_overlap`: each
+    clipped, their overlaps gathered into separate contacts in ``runs``; returns their count."""
+    dphi = 2.0 * math.pi / m_facets
     nruns = 0
     open_run = False
     first_open = False  # the first wedge of the range holds overlap (a wrap-around join)
@@ -700,6 +729,20 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
         thx = -sh * e1x + ch * e2x
         thy = -sh * e1y + ch * e2y
         thz = -sh * e1z + ch * e2z
+        # every corner on the far side of one of the wedge's sides: nothing in it either
+        lo_side = True
+        hi_side = True
+        for corner in range(nvert[i]):
+            vx = wv[i, corner, 0] - ox
+            vy = wv[i, corner, 1] - oy
+            vz = wv[i, corner, 2] - oz
+            if tlx * vx + tly * vy + tlz * vz >= 0.0:
+                lo_side = False
+            if thx * vx + thy * vy + thz * vz <= 0.0:
+                hi_side = False
+        if lo_side or hi_side:
+            open_run = False
+            continue
         nf = nplanes[i]
         _load_faces(F, C, T, wv, loops, counts, i, nf)
         src = 0

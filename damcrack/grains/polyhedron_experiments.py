@@ -97,7 +97,8 @@ def curved_walls_against_qhull(kind: str, trials: int = 100, facets: int = 24, p
     (:func:`~damcrack.grains.polyhedron_contacts.revolved_overlap`, summed over its contacts),
     against qhull. ``kind`` "cylinder" (radius 5 sizes, a random axis and origin, the grains
     reaching through its surface): the solid is the grain minus its intersection with the
-    prism's M half-spaces; "orifice" (a plate 1 size thick below the plane z = 0 with a hole of
+    prism's M half-spaces; "post" (the same cylinder of radius 2 sizes with the grains outside):
+    the grain's intersection with the prism; "orifice" (a plate 1 size thick below the plane z = 0 with a hole of
     radius 2 sizes, the grains across its top, its rim and its underside): the grain's part in
     the plate's slab minus that inside the prism; "cone" (apex at the origin, axis z, a random half-angle of 20-60 deg,
     the wall from 3 to 9 sizes up, the grains across its surface and its rims): the grain's part
@@ -121,6 +122,16 @@ def curved_walls_against_qhull(kind: str, trials: int = 100, facets: int = 24, p
             e = np.array(hc.revolved_frame(*u)).reshape(2, 3)
             phi = rng.uniform(0.0, 2.0 * np.pi)
             pos = (o + (R - size * rng.uniform(-0.5, 1.5)) * (math.cos(phi) * e[0] + math.sin(phi) * e[1])
+                   + 3.0 * size * rng.normal() * u)
+        elif kind == "post":
+            R = 2.0 * size
+            u = rng.normal(size=3)
+            u /= np.linalg.norm(u)
+            o = rng.normal(size=3) * size
+            wall = ct.Wall("cylinder", point=tuple(o), axis=tuple(u), radius=R, inside=False, facets=facets)
+            e = np.array(hc.revolved_frame(*u)).reshape(2, 3)
+            phi = rng.uniform(0.0, 2.0 * np.pi)
+            pos = (o + (R + size * rng.uniform(-0.5, 1.5)) * (math.cos(phi) * e[0] + math.sin(phi) * e[1])
                    + 3.0 * size * rng.normal() * u)
         elif kind == "orifice":
             R = 2.0 * size
@@ -153,7 +164,7 @@ def curved_walls_against_qhull(kind: str, trials: int = 100, facets: int = 24, p
         facet = []
         for k in range(facets):
             er = math.cos(2 * np.pi * k / facets) * e[0] + math.sin(2 * np.pi * k / facets) * e[1]
-            if kind in ("cylinder", "orifice"):
+            if kind in ("cylinder", "orifice", "post"):
                 facet.append(np.r_[er, -(R + er @ o)])  # inside the prism: e_rho . (x - o) <= R
             else:
                 m = math.sin(alpha) * u - math.cos(alpha) * er  # inside the pyramid: m . x >= 0
@@ -162,6 +173,10 @@ def curved_walls_against_qhull(kind: str, trials: int = 100, facets: int = 24, p
             slab = np.array([np.r_[-u, z_min], np.r_[u, -z_max]])
             v_s, c_s = _hull_volume(np.vstack([grain, slab]))
             v_in, c_in = _hull_volume(np.vstack([grain, slab, facet]))
+        elif kind == "post":  # the solid is the prism itself: its intersection with the grain
+            v_s, c_s = 0.0, np.zeros(3)
+            v_in, c_in = _hull_volume(np.vstack([grain, facet]))
+            v_in, c_in = -v_in, c_in
         else:
             v_s, c_s = _hull_volume(grain)
             v_in, c_in = _hull_volume(np.vstack([grain, facet]))
@@ -575,3 +590,36 @@ def cube_on_orifice(hole_ratio: float, side: float = 1.0e-3, thickness: float = 
     dem.run(duration, chunk=1000)
     return {"height": float(p.position[0, 2]), "rest_height": float(a / 2 - p.mass[0] * g / stiffness),
             "wall_contacts": int(dem.stats.wall_contacts), "facets": int(dem.wall_array[0, 10])}
+
+
+def block_on_post(radius_ratio: float, side: float = 1.0e-3, height_ratio: float = 1.0, tilt_deg: float = 2.0,
+                  friction: float = 1.0, duration: float = 0.15, stiffness: float = 1.0e4, g: float = 9.81) -> dict:
+    """A block (side a, height h = ``height_ratio`` a) set on top of a horizontal post (a cylinder
+    with the grains outside, axis x, radius R = ``radius_ratio`` a), face down, tilted by
+    ``tilt_deg`` about the axis, under gravity, with friction enough to roll without slipping.
+    Rocking on a cylinder, the block's centre of mass rises for any small roll when R > h/2
+    (stable) and falls when R < h/2 (it tips off; the classic rocking-stability result). Returns
+    the final tilt [deg], the largest, and the centre's height against R + h/2 at the start."""
+    a, h, R = side, height_ratio * side, radius_ratio * side
+    t = math.radians(tilt_deg)
+    q = np.array([[math.cos(t / 2), math.sin(t / 2), 0.0, 0.0]])  # about x, the post's axis
+    # the face touches the top line of the circle, rolled by t about the axis (no slip)
+    centre = np.array([0.0, -(R + h / 2) * math.sin(t) + R * t * math.cos(t), (R + h / 2) * math.cos(t)
+                       + R * t * math.sin(t)])
+    p = Particles.polyhedra([centre + np.array([0.0, 0.0, 1e-4 * a])], box_vertices(a, a, h), GLASS["density"],
+                            orientation=q)
+    wall = ct.Wall("cylinder", point=(0.0, 0.0, 0.0), axis=(1.0, 0.0, 0.0), radius=R, inside=False)
+    dem = DEM(p, ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=0.3, friction=friction),
+              walls=[wall], gravity=(0.0, 0.0, -g))
+    body_z = np.argmax(np.abs(p.rotation_matrices()[0].T @ np.array([0.0, 0.0, 1.0])))
+    tilts = []
+
+    def sample(d):
+        axis = p.rotation_matrices()[0][:, body_z]
+        tilts.append(math.degrees(math.acos(min(1.0, abs(axis[2])))))
+        return tilts[-1] > 60.0  # tipped off
+
+    dem.run(duration, chunk=max(1, int(duration / dem.dt / 300)), callback=sample)
+    return {"final_tilt_deg": tilts[-1], "largest_tilt_deg": max(tilts), "stable": R > h / 2,
+            "height": float(p.position[0, 2]), "rest_height": R + h / 2, "time": dem.time,
+            "facets": int(dem.wall_array[0, 10])}

@@ -808,7 +808,7 @@ def polyhedron_contacts():
 
 @case("dem.polyhedron_curved_walls")
 def polyhedron_curved_walls():
-    """Cylinder, cone and orifice-plate walls for 3D convex polyhedra (their regular prism or
+    """Cylinder, post, cone and orifice-plate walls for 3D convex polyhedra (their regular prism or
     pyramid, cut into wedges about the axis): the clipped solid against qhull, a cube resting on
     two edges in a horizontal cylinder and sliding along it (friction across a groove), a cube
     over a small and a wide hole, and a cube resting on its four corners in a 45 deg hopper cone,
@@ -822,7 +822,8 @@ def polyhedron_curved_walls():
     for kind, where in (("cylinder", "a cylinder of radius 5 sizes, random axes"),
                         ("cone", "cones of half-angle 20-60 deg, across the surface and both rims"),
                         ("orifice", "a plate 1 size thick with a hole of radius 2 sizes, across its top, rim and "
-                                    "underside")):
+                                    "underside"),
+                        ("post", "a post (the grains outside a cylinder) of radius 2 sizes, random axes")):
         ref = px.curved_walls_against_qhull(kind, trials=100)
         multi = sum(ref["contacts"][2:])
         rows.append(Row(name, f"solid part of 100 random 12-point hulls in {where}: largest volume error / grain "
@@ -961,6 +962,29 @@ def dry_sieving():
                     "comparison only", True, "the frictionless bound above; friction holds fines wedged in the "
                     "crevices between two grains, under the water's drag",
                     f"median depth of the held fines {out['median_retained_depth_D']:.2f} D", kind="comparison"))
+    return rows
+
+
+@case("dem.polyhedron_post_rocking", quick=False)
+def polyhedron_post_rocking():
+    """A cube set on top of a horizontal post (a cylinder with the grains outside), tilted 2 deg,
+    rolling without slipping (mu 1): it rocks and stays when the post's radius exceeds half its
+    height, and tips off when it is smaller (the rocking stability of a block on a cylinder)."""
+    from ..grains import polyhedron_experiments as px
+
+    name = "dem.polyhedron_post_rocking"
+    rows = []
+    ref = "rigid body: a block of height h rocking without slip on a cylinder of radius R is stable iff R > h/2"
+    for ratio in (0.7, 0.35):
+        out = px.block_on_post(ratio)
+        stable = ratio > 0.5
+        ok = out["largest_tilt_deg"] < 5.0 if stable else out["final_tilt_deg"] > 60.0
+        rows.append(Row(name, f"cube (a = 1 mm) on a post of radius {ratio:g} a, released tilted 2 deg: largest tilt "
+                              f"({'stays' if stable else 'tips off'})",
+                        out["largest_tilt_deg"], 2.0 if stable else 90.0, "deg",
+                        "below 5" if stable else "above 60", bool(ok), ref,
+                        f"{out['time']:.3f} s simulated; centre {out['height'] * 1e3:.4f} mm at the end (R + h/2 = "
+                        f"{out['rest_height'] * 1e3:.4f} mm); M = {out['facets']} facets"))
     return rows
 
 
