@@ -113,26 +113,18 @@ def curved_walls_against_qhull(kind: str, trials: int = 100, facets: int = 24, p
     for _ in range(trials):
         pts = rng.normal(size=(points, 3)) * size
         q = rng.normal(size=(1, 4))
-        if kind == "cylinder":
-            R = 5.0 * size
+        if kind in ("cylinder", "post"):
+            inside = kind == "cylinder"
+            R = (5.0 if inside else 2.0) * size
             u = rng.normal(size=3)
             u /= np.linalg.norm(u)
             o = rng.normal(size=3) * size
-            wall = ct.Wall("cylinder", point=tuple(o), axis=tuple(u), radius=R, inside=True, facets=facets)
+            wall = ct.Wall("cylinder", point=tuple(o), axis=tuple(u), radius=R, inside=inside, facets=facets)
             e = np.array(hc.revolved_frame(*u)).reshape(2, 3)
             phi = rng.uniform(0.0, 2.0 * np.pi)
-            pos = (o + (R - size * rng.uniform(-0.5, 1.5)) * (math.cos(phi) * e[0] + math.sin(phi) * e[1])
-                   + 3.0 * size * rng.normal() * u)
-        elif kind == "post":
-            R = 2.0 * size
-            u = rng.normal(size=3)
-            u /= np.linalg.norm(u)
-            o = rng.normal(size=3) * size
-            wall = ct.Wall("cylinder", point=tuple(o), axis=tuple(u), radius=R, inside=False, facets=facets)
-            e = np.array(hc.revolved_frame(*u)).reshape(2, 3)
-            phi = rng.uniform(0.0, 2.0 * np.pi)
-            pos = (o + (R + size * rng.uniform(-0.5, 1.5)) * (math.cos(phi) * e[0] + math.sin(phi) * e[1])
-                   + 3.0 * size * rng.normal() * u)
+            # across the surface, from the grains' side (towards the axis inside, away from it outside)
+            reach = R + (-1.0 if inside else 1.0) * size * rng.uniform(-0.5, 1.5)
+            pos = o + reach * (math.cos(phi) * e[0] + math.sin(phi) * e[1]) + 3.0 * size * rng.normal() * u
         elif kind == "orifice":
             R = 2.0 * size
             u, o = np.array([0.0, 0.0, 1.0]), np.zeros(3)
