@@ -32,12 +32,18 @@ give back exactly the energy it took (docs/dem.md gives the measured amounts).
 
 Plane walls (without a hole) act on the part of the polyhedron beyond the plane: the clip by the
 one plane, with the same n, A_c and centroid (n is then the wall's normal). A cylinder holding the
-grains and a cone (a hopper, its solid outside it between its axial ends) act as the regular
-prism or pyramid of M facets tangent to the surface (:func:`revolved_overlap`): the solid outside
-it is cut into M wedges about the axis, each the region beyond one facet, and the grain's part in
-each wedge it reaches is a clip by at most five planes. M is chosen so that the polygon's corners
-lie within 1e-3 of a grain's inscribed radius of the circle, so the curvature that makes a cube
-rest on two edges in a cylinder is kept (a tangent plane at the contact would seat it on a face).
+grains, a post (the grains outside), a plate with a round hole (of a stated thickness) and a cone
+(a hopper, its solid outside it between its axial ends) act as the regular prism or pyramid of M
+facets tangent to the surface (:func:`revolved_overlap`): the solid is cut into M wedges about the
+axis, each bounded by one facet, and the grain's part in each wedge it reaches is a clip by at
+most five planes; separate pieces are separate contacts. M is chosen so that the polygon's
+corners lie within 1e-3 of a grain's inscribed radius of the circle (and M >= 720), so the
+curvature that makes a cube rest on two edges in a cylinder is kept (a tangent plane at the
+contact would seat it on a face).
+
+Spheres may share the set: a sphere's contact is on its depth below the other body's nearest
+surface point (:func:`point_polyhedron`), or the other sphere's, with the linear law; with walls,
+on the exact surface (``contacts.wall_gap``).
 """
 
 from __future__ import annotations
@@ -210,9 +216,8 @@ class Geometry:
                           b.faces[0], b.counts[0], b.tags[0], b.cap[0], b.angle[0])
         return r[0], np.array(r[1:4]), np.array(r[4:7]), np.array(r[7:10])
 
-
     def curved_wall(self, i: int, packed_walls, w: int):
-        """The contacts of polyhedron i with the cylinder or cone ``packed_walls[w]`` (the packed
+        """The contacts of polyhedron i with the cylinder, post, plate hole or cone ``packed_walls[w]`` (the packed
         wall rows, the facet count in column 10) at the last update: one row each of V, centroid
         (3), S_A (3), S_B (3), fallback normal (3) and azimuth (:func:`revolved_overlap`)."""
         b = self.clip
@@ -600,16 +605,16 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
     uy = walls[w, 5]
     uz = walls[w, 6]
     m_facets = int(walls[w, 10])
-    # a plane with a hole: a plate (its axial range below the plane in columns 11 and 12) outside
-    # a cylinder of the hole's radius about the normal through the hole's centre
     post = kind == ct.CYLINDER and walls[w, 8] < 0.0  # the grains outside: the solid inside the prism
+    # a plane with a hole is a plate (its axial range below the plane in columns 11 and 12)
+    # outside a cylinder of the hole's radius about the normal through the hole's centre
     if kind == ct.CYLINDER or kind == ct.PLANE:
         alpha = 0.0
         beta = 1.0 if post else -1.0
         gamma = walls[w, 7] if post else -walls[w, 7]
         z_lo = -1e300
         z_hi = 1e300
-        if walls[w, 11] < walls[w, 12]:  # a length of the cylinder only (the radial porosity's rings)
+        if walls[w, 11] < walls[w, 12]:  # an axial range only (a plate's thickness, a ring's slab)
             z_lo = walls[w, 11]
             z_hi = walls[w, 12]
     else:
@@ -629,10 +634,6 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
     phi_c = math.atan2(x2, x1)
     if zc + reach <= z_lo or zc - reach >= z_hi:
         return 0
-    # the ball reaches beyond facet k only if alpha zc + beta rho cos(phi_k - phi_c) - gamma < reach
-    # (beta < 0): cos(phi_k - phi_c) > q
-    lim = alpha * zc - gamma - reach
-    span = -beta * rho
     dphi = 2.0 * math.pi / m_facets
     if post:
         # the prism lies within R / cos(pi / M) of the axis; the ball reaches the sectors within
@@ -649,6 +650,10 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
         return _wedge_runs(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reach, tol, F, C, T, cap, ang,
                            runs, alpha, beta, gamma, z_lo, z_hi, k_first, k_count, m_facets, ox, oy, oz, ux, uy, uz,
                            e1x, e1y, e1z, e2x, e2y, e2z)
+    # the ball reaches beyond facet k only if alpha zc + beta rho cos(phi_k - phi_c) - gamma < reach
+    # (beta < 0 here): cos(phi_k - phi_c) > lim / span, so none if that exceeds 1
+    lim = alpha * zc - gamma - reach
+    span = -beta * rho
     if (span <= 0.0 and lim >= 0.0) or (span > 0.0 and lim >= span):
         return 0
     # the facets that a corner lies beyond, as for the ball: corner v is beyond facet k when
