@@ -244,6 +244,10 @@ def make_polyhedron_pack(count: int, shape: str = "cube", seed: int = 0, contain
 
     side = max(6.0, (count / 6.0) ** 0.5) * DIAMETER
     CACHE.mkdir(exist_ok=True)
+    # "mesh:N": the column's pour, its cylinder given as a triangle mesh of N-sided rings
+    mesh_facets = int(container.split(":")[1]) if container.startswith("mesh:") else 0
+    if mesh_facets:
+        container = "cylinder"
     column = container == "cylinder"
     path = CACHE / f"dem_{shape}_{'column' if column else 'pour'}_{count}_{seed}.npz"
     material = None
@@ -277,8 +281,11 @@ def make_polyhedron_pack(count: int, shape: str = "cube", seed: int = 0, contain
                                       friction=FRICTION)
         top = float(p.position[:, 2].max()) + DIAMETER
         walls = [ct.Wall("plane", point=(0, 0, 0), normal=(0, 0, 1))]
+        if mesh_facets:
+            walls += ct.revolved_mesh((-DIAMETER, 2 * top), (side / 2, side / 2), facets=mesh_facets)
         if column:
-            walls.append(ct.Wall("cylinder", axis=(0.0, 0.0, 1.0), radius=side / 2))
+            if not mesh_facets:
+                walls.append(ct.Wall("cylinder", axis=(0.0, 0.0, 1.0), radius=side / 2))
             box = DomainBox((-side / 2, -side / 2, 0), (side, side, 2 * top), (False, False, False))
         else:
             box = DomainBox((0, 0, 0), (side, side, 2 * top), (True, True, False))
@@ -286,13 +293,17 @@ def make_polyhedron_pack(count: int, shape: str = "cube", seed: int = 0, contain
     return dem
 
 
-def run_polyhedra(count: int, steps: int, repeats: int, shape: str = "cube", column: bool = False) -> dict:
+def run_polyhedra(count: int, steps: int, repeats: int, shape: str = "cube", column: bool = False,
+                  mesh_facets: int = 0) -> dict:
     """Grain-steps per second of a poured pack of polyhedra against spheres of the same volume
     poured with the same law (in the same run): what the volume contact costs over the spheres'.
     ``column``: also the same count poured into a round column as wide as the box (a cylinder
-    wall, its prism's wedges), against the periodic box."""
+    wall, its prism's wedges), against the periodic box; ``mesh_facets``: also that column with
+    its cylinder as a triangle mesh of so many sides (two triangles each)."""
     out = {}
     kinds = [(shape, "box"), ("sphere", "box")] + ([(shape, "cylinder")] if column else [])
+    if column and mesh_facets:
+        kinds.append((shape, f"mesh:{mesh_facets}"))
     for kind, container in kinds:
         per = []
         for rep in range(repeats + 1):
@@ -302,11 +313,16 @@ def run_polyhedra(count: int, steps: int, repeats: int, shape: str = "cube", col
             if rep:
                 per.append(time.perf_counter() - t0)
         med = statistics.median(per)
-        out[kind if container == "box" else f"{kind}_column"] = {
+        label = {"box": kind, "cylinder": f"{kind}_column"}.get(container, f"{kind}_column_mesh")
+        out[label] = {
             "seconds_median": med, "runs": per, "particle_steps_per_s": count * steps / med,
             "contacts": dem.stats.pair_contacts, "wall_contacts": dem.stats.wall_contacts, "dt": float(dem.dt)}
     if column:
         out["column_over_box_cost"] = out[f"{shape}_column"]["seconds_median"] / out[shape]["seconds_median"]
+    if column and mesh_facets:
+        out["mesh_facets"] = mesh_facets
+        out["mesh_column_over_column_cost"] = (out[f"{shape}_column_mesh"]["seconds_median"]
+                                               / out[f"{shape}_column"]["seconds_median"])
     out["polyhedron_over_sphere_cost"] = out[shape]["seconds_median"] / out["sphere"]["seconds_median"]
     out["polyhedron_over_sphere_cost_per_contact"] = (out["polyhedron_over_sphere_cost"] * out["sphere"]["contacts"]
                                                       / max(out[shape]["contacts"], 1))
@@ -326,6 +342,8 @@ def main():
                     help="also a poured 3D pack of this many cubes against spheres of the same volume")
     ap.add_argument("--column", action="store_true",
                     help="with --polyhedra: also the cubes poured into a round column (a cylinder wall)")
+    ap.add_argument("--mesh-facets", type=int, default=0,
+                    help="with --column: also that column's cylinder as a triangle mesh of this many sides")
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     steps, repeats = args.steps, args.repeats
@@ -352,7 +370,8 @@ def main():
                                  **run_polygons(args.polygons, steps, repeats)}
     if args.polyhedra:
         report["polyhedra_3d"] = {"grains": args.polyhedra, "steps": steps,
-                                  **run_polyhedra(args.polyhedra, steps, repeats, column=args.column)}
+                                  **run_polyhedra(args.polyhedra, steps, repeats, column=args.column,
+                                                   mesh_facets=args.mesh_facets)}
     print(json.dumps(report, indent=1))
 
 

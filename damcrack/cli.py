@@ -506,16 +506,20 @@ def _cmd_grains_silo(args) -> int:
         raise InputError("silo.shape", f"{args.shape} without --3d", "disk or polygon in 2D; polyhedra with --3d")
     if args.three_d and args.contact_model != "linear":
         raise InputError("silo.contact_model", f"{args.contact_model} with --3d", "linear for the 3D silo")
-    if args.three_d and args.hopper_walls != "cone":
-        raise InputError("silo.hopper_walls", f"{args.hopper_walls} with --3d", "cone for the 3D silo (segments are "
-                         "2D walls)")
+    if args.three_d and args.hopper_walls == "polyline":
+        raise InputError("silo.hopper_walls", f"{args.hopper_walls} with --3d", "cone or mesh for the 3D silo "
+                         "(segments are 2D walls)")
+    if not args.three_d and args.hopper_walls == "mesh":
+        raise InputError("silo.hopper_walls", "mesh without --3d", "cone or polyline in 2D (a mesh is of triangles)")
     for ratio in args.orifice_ratio:
         if args.three_d:
             r = ex.silo_discharge_3d(ratio, silo_ratio=args.width_ratio, fill_ratio=args.fill_ratio,
                                      diameter=args.diameter_m, friction=args.friction, target_exits=args.target_exits,
                                      seed=args.seed, progress=not args.quiet, hopper_angle=args.hopper_angle,
                                      shape=args.shape if polyhedra else "sphere",
-                                     plate_thickness=args.plate_thickness)
+                                     plate_thickness=args.plate_thickness,
+                                     walls="mesh" if args.hopper_walls == "mesh" else "revolved",
+                                     mesh_facets=args.mesh_facets)
             unit, what = "kg/s", f"{args.shape} grains" if polyhedra else "spheres"
         else:
             r = ex.silo_discharge(ratio, width_ratio=args.width_ratio, fill_ratio=args.fill_ratio,
@@ -785,9 +789,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="3D polyhedra: the orifice plate's thickness / d (its hole a short cylinder)")
     grs.add_argument("--hopper-angle", type=float, help="a hopper of this half-angle from the vertical [deg] instead "
                      "of the flat floor: a V in 2D (its walls take --wall-friction), a cone with --3d")
-    grs.add_argument("--hopper-walls", choices=("cone", "polyline"), default="cone",
+    grs.add_argument("--hopper-walls", choices=("cone", "polyline", "mesh"), default="cone",
                      help="2D hopper: a cone wall in the plane, or its two sides as polylines of segment walls "
-                          "about 2 d long")
+                          "about 2 d long; with --3d: the exact cylinder and cone (cone), or both as one triangle "
+                          "mesh (mesh, --mesh-facets sides)")
+    grs.add_argument("--mesh-facets", type=int, default=48,
+                     help="--3d --hopper-walls mesh: the sides of the mesh's polygons")
     grs.add_argument("--contact-model", choices=("linear", "mean-depth-potential"), default="linear",
                      help="2D polygons: the mean-depth law, or its energy-conserving form")
     grs.add_argument("--friction", type=float, default=0.5)

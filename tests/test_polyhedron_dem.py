@@ -127,7 +127,7 @@ def test_refused_laws(change, field):
 
 
 @pytest.mark.parametrize("wall, field", [
-    (ct.Wall("triangle", vertices=((0, 0, 0), (1, 0, 0), (0, 1, 0))), "walls.kind"),
+    (ct.Wall("segment", vertices=((0, 0), (1, 0))), "walls.kind"),  # a 2D wall (triangles are taken)
     (ct.Wall("plane", hole_radius=1e-3), "walls.plane.thickness"),  # a plate with a hole needs its thickness
 ])
 def test_refused_walls(wall, field):

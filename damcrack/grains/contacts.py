@@ -260,7 +260,10 @@ class Wall:
     lie within 1e-3 of the smallest grain's inscribed radius of the surface. Spheres see the
     exact surface. ``thickness``: a plane with a
     hole is, for polyhedra, a plate that thick below its plane (its hole a short cylinder, as
-    its prism of ``facets`` sides); spheres see the plane and the hole's rim.
+    its prism of ``facets`` sides); spheres see the plane and the hole's rim. ``crease_angle``
+    [rad]: for polyhedra on a mesh, a valley edge whose normals turn by more than this is a
+    crease, where a grain across it makes two contacts; below it, and across every ridge, the
+    pieces on the two triangles are one (:func:`~damcrack.grains.polyhedron_contacts.link_mesh`).
     """
 
     kind: str
@@ -275,6 +278,7 @@ class Wall:
     hole_radius: float = 0.0
     facets: int = 0
     thickness: float = 0.0
+    crease_angle: float = math.radians(30.0)
     vertices: tuple | None = None
     start_side: tuple | None = None
     end_side: tuple | None = None
@@ -325,6 +329,8 @@ class Wall:
             v = np.asarray(self.vertices, float).reshape(3, 3)
             if np.linalg.norm(np.cross(v[1] - v[0], v[2] - v[0])) == 0:
                 raise InputError("walls.triangle.vertices", "degenerate triangle", "three non-collinear points")
+            if not (0.0 <= self.crease_angle <= math.pi):
+                raise InputError("walls.triangle.crease_angle", f"{self.crease_angle}", "0 to pi rad")
             w[0] = TRIANGLE
             w[1:10] = v.ravel()
         elif self.kind == "segment":
@@ -369,10 +375,73 @@ def _unit(v, field):
     return v / n
 
 
-def mesh_walls(vertices, triangles, material=None) -> list[Wall]:
-    """Triangle walls of a surface mesh (``vertices`` (nv, 3), ``triangles`` (nt, 3) indices)."""
+def mesh_walls(vertices, triangles, material=None, crease_angle: float = math.radians(30.0)) -> list[Wall]:
+    """Triangle walls of a surface mesh (``vertices`` (nv, 3), ``triangles`` (nt, 3) indices, each
+    counter-clockwise seen from the grains' side). ``crease_angle`` [rad], for polyhedra: a valley
+    edge whose normals turn by more is a crease, where a grain across it makes two contacts
+    (:func:`~damcrack.grains.polyhedron_contacts.link_mesh`)."""
     v = np.asarray(vertices, float)
-    return [Wall("triangle", vertices=tuple(map(tuple, v[list(t)])), material=material) for t in np.asarray(triangles)]
+    tri = np.asarray(triangles)
+    if tri.ndim != 2 or tri.shape[1] != 3 or not np.issubdtype(tri.dtype, np.integer) or tri.size == 0:
+        raise InputError("walls.mesh.triangles", f"array of shape {tri.shape}", "(n, 3) integer corner indices")
+    if tri.min() < 0 or tri.max() >= len(v):
+        raise InputError("walls.mesh.triangles", f"indices {tri.min()} to {tri.max()}", f"0 to {len(v) - 1}")
+    return [Wall("triangle", vertices=tuple(map(tuple, v[list(t)])), material=material, crease_angle=crease_angle)
+            for t in tri]
+
+
+def revolved_mesh(heights, radii, point=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), facets: int = 48,
+                  inside: bool = True, material=None, crease_angle: float = math.radians(30.0)) -> list[Wall]:
+    """A surface of revolution about ``axis`` through ``point`` whose generatrix runs through the
+    radii ``radii`` at the axial distances ``heights`` (increasing; a radius 0 at an end is an
+    apex), as triangle walls: the regular polygons of ``facets`` sides tangent to each ring's
+    circle along the azimuths 2 pi k / M (in
+    :func:`~damcrack.grains.polyhedron_contacts.revolved_frame`'s frame: the prisms and
+    pyramids the polyhedra's revolved walls use), each band's sides two triangles. A cylinder is
+    two rings of one radius, a cone's radii grow as z tan(half-angle), a silo with its hopper is
+    three rings; ``inside``: the grains inside (a column, a hopper), else outside (a post). For
+    spheres and polyhedra alike; the bands share their rings, so the mesh is one surface
+    (:func:`~damcrack.grains.polyhedron_contacts.link_mesh`)."""
+    from .polyhedron_contacts import revolved_frame
+
+    z = np.asarray(heights, float).ravel()
+    r = np.asarray(radii, float).ravel()
+    if z.size < 2 or z.shape != r.shape or not (np.isfinite(z).all() and np.isfinite(r).all()):
+        raise InputError("walls.mesh.heights", f"{z.size} heights, {r.size} radii", "two or more finite pairs")
+    if np.any(np.diff(z) <= 0):
+        raise InputError("walls.mesh.heights", f"{z.tolist()}", "increasing axial distances")
+    if np.any(r < 0) or np.any(r[1:-1] <= 0) or np.any((r[:-1] == 0) & (r[1:] == 0)):
+        raise InputError("walls.mesh.radii", f"{r.tolist()}", ">= 0 m, zero only at an end (an apex)")
+    if not (isinstance(facets, int | np.integer) and facets >= 3):
+        raise InputError("walls.mesh.facets", f"{facets}", "an integer >= 3")
+    u = _unit(axis, "walls.mesh.axis")
+    e = np.array(revolved_frame(*u)).reshape(2, 3)
+    corner = 2.0 * np.pi * (np.arange(facets) + 0.5) / facets  # the sides meet half-way between tangents
+    ring = np.cos(corner)[:, None] * e[0] + np.sin(corner)[:, None] * e[1]
+    stretch = 1.0 / math.cos(math.pi / facets)  # the corners of the tangent polygon
+    origin = np.asarray(point, float)
+    vertices, first = [], []
+    for zk, rk in zip(z, r):
+        first.append(sum(len(v) for v in vertices))
+        vertices.append(origin + zk * u + (rk * stretch * ring if rk > 0 else np.zeros((1, 3))))
+    k = np.arange(facets)
+    k1 = (k + 1) % facets
+    tris = []
+    for b in range(z.size - 1):
+        lo = first[b] + (0 * k if r[b] == 0 else k)
+        lo1 = first[b] + (0 * k if r[b] == 0 else k1)
+        hi = first[b + 1] + (0 * k if r[b + 1] == 0 else k)
+        hi1 = first[b + 1] + (0 * k if r[b + 1] == 0 else k1)
+        # counter-clockwise seen from the grains' side: towards the axis inside, away from it outside
+        pair = [np.column_stack([lo, hi1, lo1]), np.column_stack([lo, hi, hi1])] if inside else \
+            [np.column_stack([lo, lo1, hi1]), np.column_stack([lo, hi1, hi])]
+        if r[b] == 0:  # an apex below: the triangles with two corners on it vanish
+            pair = pair[1:]
+        if r[b + 1] == 0:
+            pair = pair[:1]
+        tris.extend(pair)
+    tris = np.concatenate(tris)
+    return mesh_walls(np.vstack(vertices), tris, material=material, crease_angle=crease_angle)
 
 
 def polyline_walls(points, closed: bool = False, material=None) -> list[Wall]:

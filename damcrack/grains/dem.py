@@ -458,6 +458,7 @@ class DEM:
                                  "(polyline_walls(..., material=...)), or separate polylines")
         if self.polyhedra:
             self._wall_facets()
+            hc.link_mesh(self.wall_array, [w.crease_angle for w in self.walls])
         self.periodic = np.array(self.box.periodic, dtype=np.bool_)
         if self.ndim == 2:
             self.periodic[2] = False  # a 2D run is one slab thick: no contacts across z
@@ -673,13 +674,35 @@ class DEM:
             # which is not a lower bound inside the hole's depth; the bound max(zeta, -t - zeta,
             # r_h - rho) is (every point of the plate has -t <= zeta <= 0 and rho >= r_h)
             plate = (walls[:, 0] == ct.PLANE) & (walls[:, 7] > 0) & (walls[:, 11] < walls[:, 12])
+            # a mesh's triangle (polyhedra): its solid lies behind its plane, and reaches a grain only
+            # within its corners' reach of its centroid plus (3 + 2 L) circumradii
+            # (polyhedron_contacts.triangle_overlap): the larger of the two gaps bounds it
+            mesh = walls[:, 0] == ct.TRIANGLE
             post = (walls[:, 0] == ct.CYLINDER) & (walls[:, 8] < 0)
             if post.any():  # a post's prism reaches R / cos(pi / M) from the axis: that circle bounds it
                 walls = walls.copy()
                 walls[post, 7] /= np.cos(np.pi / walls[post, 10])
+        else:
+            mesh = plate
         gap = float(_min_gap(p.position, p.radius, p.fixed, self.start, self.nbr, self.box_len, self.periodic,
-                             np.ascontiguousarray(walls[~plate]), self.skin))
+                             np.ascontiguousarray(walls[~(plate | mesh)]), self.skin))
         free = ~p.fixed
+        if mesh.any() and free.any():
+            from scipy.spatial.distance import cdist
+
+            corners = walls[mesh, 1:10].reshape(-1, 3, 3)
+            centroid = corners.mean(axis=1)
+            reach = np.linalg.norm(corners - centroid[:, None], axis=2).max(axis=1)
+            normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+            normal /= np.linalg.norm(normal, axis=1)[:, None]
+            offset = np.einsum("ij,ij->i", normal, corners[:, 0])
+            lean = 3.0 + 2.0 * walls[mesh, 13]
+            pos, rad = p.position[free], p.radius[free]
+            for s in range(0, len(pos), 2048):  # blocks of grains: the distance tables stay small
+                r = rad[s:s + 2048, None]
+                ball = cdist(pos[s:s + 2048], centroid) - reach[None, :] - lean[None, :] * r
+                plane = pos[s:s + 2048] @ normal.T - offset[None, :] - r
+                gap = min(gap, float(np.maximum(ball, plane).min()))
         for w in walls[plate]:
             rel = p.position[free] - w[1:4]
             zeta = rel @ w[4:7]
@@ -876,7 +899,7 @@ def _check_polygon_contacts(material: ct.ContactMaterial, walls) -> None:
 def _check_polyhedron_contacts(material: ct.ContactMaterial, walls, mixed: bool = False) -> None:
     """What the polyhedron contact supports: the volume laws (linear on the mean depth, the
     report's overlap-volume), sliding friction, plane walls (with a hole: a plate of a given
-    thickness), cylinders (holding the grains, or posts) and cones (hoppers); with spheres in the set
+    thickness), cylinders (holding the grains, or posts), cones (hoppers) and triangle meshes; with spheres in the set
     (``mixed``), the linear law only (a sphere's contacts are on its depth)."""
     if material.model not in ("linear", "overlap-volume"):
         raise InputError("contacts.model", f"{material.model} with polyhedra",
@@ -892,10 +915,10 @@ def _check_polyhedron_contacts(material: ct.ContactMaterial, walls, mixed: bool 
         raise InputError("contacts.lubrication", "the lubrication correction is written for spheres",
                          "false for polyhedra")
     for w in walls:
-        if w.kind not in ("plane", "cylinder", "cone"):
+        if w.kind not in ("plane", "cylinder", "cone", "triangle"):
             raise InputError("walls.kind", f"{w.kind} with polyhedra",
                              "planes (a hole: a plate of a given thickness), cylinders (holding the grains, or "
-                             "posts) and cones, for polyhedra")
+                             "posts), cones and triangles (meshes), for polyhedra")
         if w.kind == "plane" and w.hole_radius > 0 and not w.thickness > 0:
             raise InputError("walls.plane.thickness", f"{w.thickness} (a plane with a hole, for polyhedra)",
                              "> 0 m: the plate's thickness below the plane (its hole a short cylinder)")

@@ -339,7 +339,7 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
                       max_overlap_fraction: float = 0.02, transient: float = 15.0, window: float = 80.0,
                       target_exits: int = 400, min_window: float = 5.0, g: float = 9.81, seed: int = 3,
                       progress: bool = False, hopper_angle: float | None = None, shape: str = "sphere",
-                      plate_thickness: float = 0.5) -> dict:
+                      plate_thickness: float = 0.5, walls: str = "revolved", mesh_facets: int = 48) -> dict:
     """Discharge of a flat-bottomed cylindrical silo of spheres through a round orifice (3D) at
     constant fill height: Beverloo's W = C rho_b sqrt(g) (D0 - k d)^(5/2).
 
@@ -353,6 +353,11 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
     floor (the PREX chamber's is 45 deg), a cone wall from the orifice's rim at z = 0 up to the
     cylinder, (R - D0/2) / tan(angle) higher; the fill height and the solid-fraction window are
     then counted from the hopper's top.
+
+    ``walls`` "mesh": the cylinder and the hopper as one triangle mesh
+    (:func:`~damcrack.grains.contacts.revolved_mesh`, ``mesh_facets`` sides, the hopper's
+    cone ending at the cylinder), as a hopper drawn in CAD would come; "revolved" (the default):
+    the exact cylinder and cone walls (for polyhedra their prisms of 720 or more facets).
 
     The silo is ``silo_ratio`` mean diameters across (default max(2.5 D0/d, D0/d + 12)) and
     filled ``fill_ratio`` diameters high (default 1.2 silo diameters). As in
@@ -384,6 +389,10 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
         raise InputError("silo.shape", shape, "sphere, or " + "|".join(POLYHEDRON_SHAPES) + " (3D)")
     if shape != "sphere" and not plate_thickness > 0:
         raise InputError("silo.plate_thickness", f"{plate_thickness:g} d", "> 0 d for polyhedra")
+    if walls not in ("revolved", "mesh"):
+        raise InputError("silo.walls", f"{walls!r}", "revolved (cylinder and cone walls) or mesh (triangles)")
+    if walls == "mesh" and not (isinstance(mesh_facets, int) and mesh_facets >= 8):
+        raise InputError("silo.mesh_facets", f"{mesh_facets}", "an integer >= 8")
     R, H, D0 = 0.5 * silo_ratio * d, fill_ratio * d, orifice_ratio * d
     v_mean = math.pi / 6 * d**3 * (1 + polydispersity**2 / 4)
     # a hopper: its height, and the frustum's volume below the fill (as a height of the cylinder)
@@ -433,8 +442,13 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
         a = math.radians(hopper_angle)
         hopper = [ct.Wall("cone", point=(0.0, 0.0, -0.5 * D0 / math.tan(a)), axis=(0.0, 0.0, 1.0), half_angle=a,
                           z_min=0.5 * D0 / math.tan(a))]
+    sides = [wall] + hopper
+    if walls == "mesh":
+        top = float(part.position[:, 2].max()) + 2.0 * r_max
+        heights, radii = ((0.0, top), (R, R)) if hopper_angle is None else ((0.0, h_c, top), (0.5 * D0, R, R))
+        sides = ct.revolved_mesh(heights, radii, facets=mesh_facets)
     t_unit = math.sqrt(d / g)
-    fill = DEM(part, mat, walls=[wall] + hopper + [ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0))],
+    fill = DEM(part, mat, walls=sides + [ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0))],
                gravity=(0.0, 0.0, -g), drag=g / (2.0 * math.sqrt(g * d)))
     fill.dt = fill.contact_time / steps_per_contact
     settle_steps = _settle(fill, t_unit, n, 1e-4 * m_mean * g * d, f"silo 3D D0/d={orifice_ratio:g}: settling",
@@ -442,7 +456,8 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
     surface = float(np.quantile(part.position[:, 2], 0.99))  # the settled fill height, held by the refill
     floor = ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0), hole_radius=0.5 * D0,
                     thickness=plate_thickness * d)
-    dem = DEM(part, mat, walls=[wall] + (hopper or [floor]), gravity=(0.0, 0.0, -g), overlap_tolerance=0.25)
+    dem = DEM(part, mat, walls=sides + ([] if hopper_angle is not None else [floor]), gravity=(0.0, 0.0, -g),
+              overlap_tolerance=0.25)
     dem.dt = dem.contact_time / steps_per_contact
     z_lo, z_hi = h_c + 0.4 * (surface - h_c), h_c + 0.7 * (surface - h_c)
     window_volume = math.pi * (0.5 * R) ** 2 * (z_hi - z_lo)
@@ -464,6 +479,7 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
     t = res["t"]
     return {"orifice_ratio": float(orifice_ratio), "silo_ratio": silo_ratio, "fill_ratio": fill_ratio,
             "hopper_angle": hopper_angle, "hopper_height": h_c, "diameter": d, "density": density, "shape": shape,
+            "walls": walls, "wall_triangles": len(sides) if walls == "mesh" else 0,
             "rate": res["rate"], "rate_error": res["rate_error"],
             "solid_fraction": res["solid_fraction"], "exits": res["exits"], "clogs": res["clogs"],
             "measured_time": float(t[-1]) if t.size else 0.0, "particles": n,

@@ -41,6 +41,13 @@ corners lie within 1e-3 of a grain's inscribed radius of the circle (and M >= 72
 curvature that makes a cube rest on two edges in a cylinder is kept (a tangent plane at the
 contact would seat it on a face).
 
+Triangle walls (a mesh) act through each triangle's solid: behind its plane, bounded at each
+shared edge by the bisector plane of the two triangles (so the solids of neighbours meet on it)
+and at a free edge by the plane normal to the triangle (:func:`triangle_overlap`, a clip by four
+planes). Pieces on triangles joined across an edge that is not a crease (:func:`link_mesh`: every
+ridge, and valleys flatter than the triangles' crease angle) are one contact, whose spring moves
+to the triangle holding its largest piece (:func:`_mesh_contacts`).
+
 Spheres may share the set: a sphere's contact is on its depth below the other body's nearest
 surface point (:func:`point_polyhedron`), or the other sphere's, with the linear law; with walls,
 on the exact surface (``contacts.wall_gap``).
@@ -228,6 +235,23 @@ class Geometry:
                              b.cap[0], b.angle[0], b.runs[0])
         return b.runs[0, :n, :14].copy()
 
+    def mesh_pieces(self, i: int, packed_walls) -> np.ndarray:
+        """The parts of polyhedron i in the solids of the triangle walls among ``packed_walls``
+        (linked by :func:`link_mesh`) at the last update: one row per triangle reached, of the
+        triangle's index, V, centroid (3), S_A (3) and S_B (3) (:func:`triangle_overlap`)."""
+        b = self.clip
+        c = self.position[i]
+        walls = np.ascontiguousarray(packed_walls, float)
+        rows = []
+        for w in np.flatnonzero(walls[:, 0] == ct.TRIANGLE):  # a diagnostic, not the DEM's loop
+            r = triangle_overlap(walls, int(w), self.vertices, self.n_vertices, self.loops, self.counts,
+                                 self.n_planes, i, float(c[0]), float(c[1]), float(c[2]), float(self.scale[i]),
+                                 1e-12 * float(self.scale[i]), b.faces[0], b.counts[0], b.tags[0], b.cap[0],
+                                 b.angle[0])
+            if r[0] > 0.0:
+                rows.append((float(w),) + tuple(r))
+        return np.array(rows).reshape(-1, 11)
+
 
 class ClipBuffers:
     """Scratch arrays of the clipping (two face sets, ping-ponged, and the cap), sized for the
@@ -248,7 +272,7 @@ class ClipBuffers:
         # sort keys in the last row
         self.angle = np.zeros((t, mf + 1, mv))
         # a curved wall's separate contacts with one grain (revolved_overlap)
-        self.runs = np.zeros((t, WALL_RUNS, RUN_WIDTH))
+        self.runs = np.zeros((t, WALL_RUNS + MESH_PIECES, RUN_WIDTH))
 
 
 @njit(cache=True)
@@ -857,6 +881,264 @@ def match_wall_slots(runs, nruns, whist, base, tolerance):
             whist[base + s, 3] = FREE_SLOT
 
 
+# pieces of one polyhedron's overlap with the triangles of mesh walls (rows WALL_RUNS onward of
+# ``runs``; more are added into the last): V, V c (3), S_A (3), S_B (3), triangle, group
+MESH_PIECES = 32
+
+
+def link_mesh(packed: np.ndarray, crease_angles) -> None:
+    """Join the triangle walls of ``packed`` (the rows of kind TRIANGLE) that share an edge, for
+    the polyhedra: column 10 + k of a triangle (its edge from corner k to k + 1) becomes
+    u + 1 for the triangle u across it, negated where the edge is a crease (a valley whose
+    normals turn by more than the smaller of the two triangles' ``crease_angles`` [rad]: the
+    pieces on either side are then separate contacts, as on two plane walls), 0 at a free edge;
+    column 13 the largest tan(fold / 2) of the triangle's valley edges (how far its solid leans
+    out beyond it). Shared edges are those whose two corners are the same points, run the
+    opposite way (a consistently oriented mesh, as :func:`~damcrack.grains.contacts.mesh_walls`
+    builds from shared vertices). Refused: an edge run the same way by two triangles (their
+    normals disagree, or three meet there) and folds within 1 degree of flat-back (180)."""
+    from ..errors import InputError
+
+    tri = np.flatnonzero(packed[:, 0] == ct.TRIANGLE)
+    if tri.size == 0:
+        return
+    crease = np.asarray(crease_angles, float)[tri]
+    corners = packed[tri, 1:10].reshape(-1, 3, 3)
+    nxt = corners[:, [1, 2, 0]]
+    forward = np.concatenate([corners, nxt], axis=2).reshape(-1, 6)  # edge 3 t + k: corner k -> k + 1
+    backward = np.concatenate([nxt, corners], axis=2).reshape(-1, 6)
+    m = forward.shape[0]
+    keys, inverse = np.unique(np.vstack([forward, backward]), axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    fid, bid = inverse[:m], inverse[m:]
+    count = np.bincount(fid, minlength=keys.shape[0])
+    if np.any(count > 1):
+        e = int(np.flatnonzero(count[fid] > 1)[0])
+        twins = np.flatnonzero(fid == fid[e])
+        raise InputError("walls.triangle.vertices", f"triangles {int(tri[twins[0] // 3])} and "
+                         f"{int(tri[twins[1] // 3])} run their shared edge the same way (their normals point to "
+                         "opposite sides, or more than two triangles meet there)",
+                         "a consistently oriented manifold mesh (mesh_walls from shared vertices)")
+    edge_of = np.full(keys.shape[0], -1)
+    edge_of[fid] = np.arange(m)
+    across = edge_of[bid]  # the neighbour's edge, -1 at a free edge
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    shared = np.flatnonzero(across >= 0)
+    t, u = shared // 3, across[shared] // 3
+    cos_fold = np.clip(np.einsum("ij,ij->i", normal[t], normal[u]), -1.0, 1.0)
+    fold = np.arccos(cos_fold)
+    # u's corner off the edge in front of t's plane: a valley (the grains' side concave)
+    off = corners[u, (across[shared] + 2) % 3]
+    valley = np.einsum("ij,ij->i", off - corners[t, shared % 3], normal[t]) > 0.0
+    if np.any(fold > math.radians(179.0)):
+        k = int(np.argmax(fold))
+        raise InputError("walls.triangle.vertices", f"triangles {int(tri[t[k]])} and {int(tri[u[k]])} fold back "
+                         f"on each other ({math.degrees(fold[k]):.2f} deg)", "folds below 179 deg")
+    joined = ~valley | (fold <= np.minimum(crease[t], crease[u]))
+    code = np.zeros(m)
+    code[shared] = np.where(joined, 1.0, -1.0) * (tri[u] + 1)
+    packed[tri, 10:13] = code.reshape(-1, 3)
+    lean = np.zeros(m)
+    lean[shared] = np.where(valley, np.tan(0.5 * fold), 0.0)
+    packed[tri, 13] = lean.reshape(-1, 3).max(axis=1)
+
+
+@njit(cache=True, inline="always")
+def _triangle_normal(walls, t):
+    """Unit right-handed normal of triangle wall t (the grains' side)."""
+    ax = walls[t, 4] - walls[t, 1]
+    ay = walls[t, 5] - walls[t, 2]
+    az = walls[t, 6] - walls[t, 3]
+    bx = walls[t, 7] - walls[t, 1]
+    by = walls[t, 8] - walls[t, 2]
+    bz = walls[t, 9] - walls[t, 3]
+    nx = ay * bz - az * by
+    ny = az * bx - ax * bz
+    nz = ax * by - ay * bx
+    s = math.sqrt(nx * nx + ny * ny + nz * nz)
+    return nx / s, ny / s, nz / s
+
+
+@njit(cache=True, inline="always")
+def _triangle_plane(walls, w, q, nx, ny, nz):
+    """Clipping plane q of triangle wall w's solid (normal, offset; kept side n . x <= d), its
+    normal (nx, ny, nz) given: 0 its own plane (the solid behind it), 1 to 3 its edges k = q - 1
+    (corner k to k + 1). At an edge shared with triangle u (packed column 10 + k: +-(u + 1)) the
+    plane is the two triangles' bisector, through the edge along n_t + n_u, whose normal is
+    s_t - s_u with s = n x e the in-plane directions into each triangle: the two solids then
+    meet on it and their union is the solid behind the folded surface; at a free edge it is
+    the plane through the edge normal to the triangle."""
+    if q == 0:
+        return nx, ny, nz, nx * walls[w, 1] + ny * walls[w, 2] + nz * walls[w, 3]
+    k = q - 1
+    k1 = (k + 1) % 3
+    px = walls[w, 1 + 3 * k]
+    py = walls[w, 2 + 3 * k]
+    pz = walls[w, 3 + 3 * k]
+    ex = walls[w, 1 + 3 * k1] - px
+    ey = walls[w, 2 + 3 * k1] - py
+    ez = walls[w, 3 + 3 * k1] - pz
+    e = math.sqrt(ex * ex + ey * ey + ez * ez)
+    ex /= e
+    ey /= e
+    ez /= e
+    sx = ny * ez - nz * ey
+    sy = nz * ex - nx * ez
+    sz = nx * ey - ny * ex
+    code = walls[w, 10 + k]
+    if code != 0.0:
+        ux, uy, uz = _triangle_normal(walls, int(abs(code)) - 1)
+        # s_u = n_u x (-e)
+        sx += uy * ez - uz * ey
+        sy += uz * ex - ux * ez
+        sz += ux * ey - uy * ex
+        s = math.sqrt(sx * sx + sy * sy + sz * sz)
+        sx /= s
+        sy /= s
+        sz /= s
+    return -sx, -sy, -sz, -(sx * px + sy * py + sz * pz)
+
+
+@njit(cache=True)
+def triangle_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reach, tol, F, C, T, cap, ang):
+    """Part of polyhedron i (centroid c, circumradius ``reach``) in the solid of triangle wall w:
+    behind its plane and inside its three edge planes (:func:`_triangle_plane`), a clip by at
+    most four planes. Returns (V, c (3), S_A (3), S_B (3)) as :func:`_measure`, V = 0 if none.
+    Skipped before clipping: a grain farther from the triangle's centroid than its corners'
+    reach plus (3 + 2 L) ``reach`` (L, packed column 13: the largest tan(fold / 2) of its
+    valley edges, whose bisectors lean out beyond the triangle), one wholly in front of or
+    behind its plane (a grain through a one-sided wall acts on nothing), or with no corner
+    behind it."""
+    nx, ny, nz = _triangle_normal(walls, w)
+    d0 = nx * walls[w, 1] + ny * walls[w, 2] + nz * walls[w, 3]
+    h = nx * cx + ny * cy + nz * cz - d0
+    if h >= reach or h <= -reach:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    gx = (walls[w, 1] + walls[w, 4] + walls[w, 7]) / 3.0
+    gy = (walls[w, 2] + walls[w, 5] + walls[w, 8]) / 3.0
+    gz = (walls[w, 3] + walls[w, 6] + walls[w, 9]) / 3.0
+    corners = 0.0
+    for k in range(3):
+        dx = walls[w, 1 + 3 * k] - gx
+        dy = walls[w, 2 + 3 * k] - gy
+        dz = walls[w, 3 + 3 * k] - gz
+        corners = max(corners, dx * dx + dy * dy + dz * dz)
+    bound = math.sqrt(corners) + (3.0 + 2.0 * walls[w, 13]) * reach
+    if (cx - gx) ** 2 + (cy - gy) ** 2 + (cz - gz) ** 2 > bound * bound:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    behind = False
+    for corner in range(nvert[i]):
+        if nx * wv[i, corner, 0] + ny * wv[i, corner, 1] + nz * wv[i, corner, 2] < d0:
+            behind = True
+            break
+    if not behind:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    nf = nplanes[i]
+    loaded = False
+    src = 0
+    for q in range(4):
+        px, py, pz, d = _triangle_plane(walls, w, q, nx, ny, nz)
+        hq = px * cx + py * cy + pz * cz
+        if hq + reach <= d:
+            continue  # the ball wholly on the kept side: no cut
+        if hq - reach >= d:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        if not loaded:
+            _load_faces(F, C, T, wv, loops, counts, i, nf)
+            loaded = True
+        got = _clip_faces(F, C, T, src, nf, px, py, pz, d, -1, cap, ang, tol)
+        if got == 0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        if got > 0:
+            nf = got
+            src = 1 - src
+    if not loaded:
+        _load_faces(F, C, T, wv, loops, counts, i, nf)
+    return _measure(F, C, T, src, nf)
+
+
+@njit(cache=True, inline="always")
+def _piece_root(runs, p):
+    r = p
+    while int(runs[WALL_RUNS + r, 11]) != r:
+        r = int(runs[WALL_RUNS + r, 11])
+    return r
+
+
+@njit(cache=True, inline="always")
+def _mesh_contacts(i, npieces, runs, walls, nw, pos, vel, omega, mass, wprm, whist, dt, force, torque, wout):
+    """The mesh pieces of particle i (rows WALL_RUNS ... of ``runs``) as contacts: pieces in
+    triangles joined by an edge that is not a crease (packed column 10 + k > 0) are one contact
+    (their sums added: the faces on the bisector between them cancel); each contact acts with
+    the history row and the parameters of its largest piece's triangle, the slip moved there
+    from whichever of its triangles held it (a grain sliding across the mesh keeps its spring),
+    the other rows freed."""
+    off = WALL_RUNS
+    for p in range(npieces):
+        runs[off + p, 11] = p
+    for p in range(npieces):
+        t = int(runs[off + p, 10])
+        for k in range(3):
+            code = walls[t, 10 + k]
+            if code <= 0.0:
+                continue
+            u = int(code) - 1
+            for q in range(npieces):
+                if q != p and int(runs[off + q, 10]) == u:
+                    a = _piece_root(runs, p)
+                    b = _piece_root(runs, q)
+                    if a != b:
+                        runs[off + max(a, b), 11] = min(a, b)
+    for r in range(npieces):
+        if _piece_root(runs, r) != r:
+            continue
+        vol = 0.0
+        vx = vy = vz = sax = say = saz = sbx = sby = sbz = 0.0
+        owner = -1
+        largest = -1.0
+        for p in range(npieces):
+            if _piece_root(runs, p) != r:
+                continue
+            row = off + p
+            vol += runs[row, 0]
+            vx += runs[row, 1]
+            vy += runs[row, 2]
+            vz += runs[row, 3]
+            sax += runs[row, 4]
+            say += runs[row, 5]
+            saz += runs[row, 6]
+            sbx += runs[row, 7]
+            sby += runs[row, 8]
+            sbz += runs[row, 9]
+            if runs[row, 0] > largest:
+                largest = runs[row, 0]
+                owner = int(runs[row, 10])
+        h = (i * nw + owner) * WALL_RUNS
+        if not whist[h, 3] < 0.5 * FREE_SLOT:
+            found = False
+            for p in range(npieces):
+                g = (i * nw + int(runs[off + p, 10])) * WALL_RUNS
+                if _piece_root(runs, p) == r and whist[g, 3] < 0.5 * FREE_SLOT:
+                    whist[h, 0] = whist[g, 0]
+                    whist[h, 1] = whist[g, 1]
+                    whist[h, 2] = whist[g, 2]
+                    found = True
+                    break
+            if not found:  # a new contact
+                whist[h, 0] = whist[h, 1] = whist[h, 2] = 0.0
+        for p in range(npieces):
+            g = (i * nw + int(runs[off + p, 10])) * WALL_RUNS
+            if g != h and _piece_root(runs, p) == r:
+                whist[g, 0] = whist[g, 1] = whist[g, 2] = 0.0
+                whist[g, 3] = FREE_SLOT
+        whist[h, 3] = 0.0
+        fx, fy, fz = _triangle_normal(walls, owner)
+        mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, fx, fy, fz)
+        _wall_contact(i, h, pos, vel, omega, mass, wprm, owner, whist, dt, force, torque, wout, vol, area, vx / vol,
+                      vy / vol, vz / vol, mx, my, mz)
+
+
 # the facets' normals lie within pi / M of the surface's: at least this many facets keep that
 # within 0.25 degrees (the friction of a grain held across a groove depends on those angles)
 MIN_FACETS = 720
@@ -1177,25 +1459,55 @@ def _wall_contact(i, h, pos, vel, omega, mass, wprm, w, whist, dt, force, torque
 @njit(cache=True, inline="always")
 def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt, force,
               torque, wout, F, C, T, cap, ang, runs):
-    """The walls' contacts of free particle i (planes, and cylinders and cones by
-    :func:`revolved_overlap`, one contact per separate piece), added to its force and torque
-    (only i's rows are written: the rows of different particles may run at once). ``whist``:
-    WALL_RUNS rows per (particle, wall), the slip and (curved walls) the contact's azimuth.
-    wout[i]: (contacts, elastic energy, largest mean depth)."""
+    """The walls' contacts of free particle i (planes, cylinders and cones by
+    :func:`revolved_overlap`, one contact per separate piece, and the triangles of meshes by
+    :func:`triangle_overlap`, their pieces gathered into contacts by :func:`_mesh_contacts`),
+    added to its force and torque (only i's rows are written: the rows of different particles
+    may run at once). ``whist``: WALL_RUNS rows per (particle, wall), the slip and (curved walls)
+    the contact's azimuth, (triangles) 0 where the row holds a contact's spring, FREE_SLOT where
+    not. wout[i]: (contacts, elastic energy, largest mean depth)."""
     nw = walls.shape[0]
     tol = 1e-12 * radius[i]
     wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
+    npieces = 0
     for w in range(nw):
         base = (i * nw + w) * WALL_RUNS
         if nplanes[i] == 0:  # a sphere of a mixed set: the exact surface (ct.wall_gap), its depth
             gap, nx, ny, nz = ct.wall_gap(walls, w, pos[i, 0], pos[i, 1], pos[i, 2], radius[i])
-            if not gap < radius[i]:
+            # a sphere over a mesh's shared edge meets one triangle, as in ct.wall_forces
+            if not gap < radius[i] or (int(walls[w, 0]) == ct.TRIANGLE and ct._shared_contact(
+                    walls, w, gap, pos[i, 0], pos[i, 1], pos[i, 2], radius[i])):
                 whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
                 continue
             delta = radius[i] - gap
             rc = radius[i] - 0.5 * delta
             _wall_contact(i, base, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, delta, 1.0,
                           pos[i, 0] - rc * nx, pos[i, 1] - rc * ny, pos[i, 2] - rc * nz, nx, ny, nz)
+            continue
+        if int(walls[w, 0]) == ct.TRIANGLE:  # a mesh's triangle: its piece, gathered below
+            vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = triangle_overlap(
+                walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2], radius[i], tol, F, C,
+                T, cap, ang)
+            if vol <= 0.0:
+                whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
+                whist[base, 3] = FREE_SLOT
+                continue
+            row = WALL_RUNS + min(npieces, MESH_PIECES - 1)
+            if npieces < MESH_PIECES:
+                npieces += 1
+                for col in range(10):
+                    runs[row, col] = 0.0
+                runs[row, 10] = w
+            runs[row, 0] += vol
+            runs[row, 1] += vol * cx
+            runs[row, 2] += vol * cy
+            runs[row, 3] += vol * cz
+            runs[row, 4] += sax
+            runs[row, 5] += say
+            runs[row, 6] += saz
+            runs[row, 7] += sbx
+            runs[row, 8] += sby
+            runs[row, 9] += sbz
             continue
         if int(walls[w, 0]) != ct.PLANE or walls[w, 7] > 0.0:  # a cylinder, a cone or a plate with a hole
             nruns = revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2],
@@ -1226,6 +1538,8 @@ def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, w
         mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, nx, ny, nz)
         _wall_contact(i, base, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, vol, area, cx, cy, cz,
                       mx, my, mz)
+    if npieces > 0:
+        _mesh_contacts(i, npieces, runs, walls, nw, pos, vel, omega, mass, wprm, whist, dt, force, torque, wout)
 
 
 @njit(cache=True, parallel=True)

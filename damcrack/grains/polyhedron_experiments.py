@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from ..errors import InputError
 from . import contacts as ct
 from . import polyhedron_contacts as hc
 from .dem import DEM
@@ -615,3 +616,253 @@ def block_on_post(radius_ratio: float, side: float = 1.0e-3, height_ratio: float
     return {"final_tilt_deg": tilts[-1], "largest_tilt_deg": max(tilts), "stable": R > h / 2,
             "height": float(p.position[0, 2]), "rest_height": R + h / 2, "time": dem.time,
             "facets": int(dem.wall_array[0, 10])}
+
+
+def grid_mesh(half_width: float, cells: int, height=None) -> tuple[np.ndarray, np.ndarray]:
+    """A square floor |x|, |y| <= ``half_width`` of ``cells`` x ``cells`` squares, each two
+    triangles counter-clockwise seen from above; ``height(x, y)`` lifts its corners (flat at
+    z = 0 by default). Returns (vertices, triangles)."""
+    xs = np.linspace(-half_width, half_width, cells + 1)
+    x, y = np.meshgrid(xs, xs, indexing="ij")
+    z = np.zeros_like(x) if height is None else height(x, y)
+    vertices = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
+    i, j = np.meshgrid(np.arange(cells), np.arange(cells), indexing="ij")
+    a = (i * (cells + 1) + j).ravel()
+    b, c, d = a + cells + 1, a + cells + 2, a + 1
+    return vertices, np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+
+
+def box_mesh(a: float) -> tuple[np.ndarray, np.ndarray]:
+    """The closed surface of an a x a x a cube centred at the origin, 12 triangles with outward
+    normals (the grains outside: a fixed obstacle)."""
+    from scipy.spatial import ConvexHull
+
+    v = box_vertices(a, a, a)
+    hull = ConvexHull(v)
+    tris = hull.simplices.copy()
+    # orient each triangle's normal outwards (away from the centre)
+    n = np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
+    flip = np.einsum("ij,ij->i", n, v[tris].mean(axis=1)) < 0
+    tris[flip] = tris[flip][:, [0, 2, 1]]
+    return v, tris
+
+
+def mesh_against_walls(kind: str, trials: int = 40, seed: int = 5, side: float = 1.0e-3, facets: int = 24) -> dict:
+    """The force and torque on a cube (side a) from a triangle mesh, as the DEM computes them
+    (:func:`~damcrack.grains.polyhedron_contacts.triangle_overlap`, the pieces joined across the
+    mesh's edges), against the same solid given another way, at random poses and depths:
+    ``kind`` "plane" (a flat floor of 8 x 8 squares, 0.5 a each, against the plane z = 0; the cube
+    tilted by up to 1 degree, so its face spans several triangles, or turned at random);
+    "cylinder" (the tangent prism of ``facets`` sides, radius 3 a, axis x, 10 a long, as
+    :func:`~damcrack.grains.contacts.revolved_mesh`), against the revolved cylinder of as many
+    facets); "obstacle" (a fixed cube's closed surface, 12 triangles, against the fixed cube
+    as a polyhedron: the pair contact, the cube pressed onto its faces, edges and corners). The
+    solids are the same, so the two must agree to round-off. Returns the largest relative
+    differences of force and torque (torque relative to |F| a), the contacts seen, the trials."""
+    rng = np.random.default_rng(seed)
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=1.0e4, restitution=0.3, friction=0.5)
+    cube = box_vertices(side, side, side)
+    worst_f = worst_t = worst_v = 0.0
+    contacts = {}
+    for _ in range(trials):
+        ax = rng.normal(size=3)
+        ax /= np.linalg.norm(ax)
+        if kind == "plane":
+            turn = rng.uniform(0.0, math.radians(1.0)) if rng.uniform() < 0.7 else rng.uniform(0.0, math.pi)
+        else:
+            turn = rng.uniform(0.0, math.pi)
+        q = np.r_[math.cos(turn / 2), math.sin(turn / 2) * ax]
+        probe = Particles.polyhedra([[0.0, 0.0, 0.0]], cube, GLASS["density"], orientation=q[None, :])
+        world = cube @ probe.rotation_matrices()[0].T
+        depth = side * rng.uniform(1e-4, 5e-3)
+        if kind == "plane":
+            vertices, tris = grid_mesh(2.0 * side, 8)
+            mesh = ct.mesh_walls(vertices, tris)
+            centre = np.r_[rng.uniform(-0.5, 0.5, 2) * side, -world[:, 2].min() - depth]
+            other = [ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0))]
+        elif kind == "cylinder":
+            R = 3.0 * side
+            mesh = ct.revolved_mesh((-5 * side, 5 * side), (R, R), axis=(1.0, 0.0, 0.0), facets=facets)
+            other = [ct.Wall("cylinder", axis=(1.0, 0.0, 0.0), radius=R, facets=facets)]
+            phi = rng.uniform(0.0, 2.0 * math.pi)
+            e = np.array(hc.revolved_frame(1.0, 0.0, 0.0)).reshape(2, 3)
+            radial = math.cos(phi) * e[0] + math.sin(phi) * e[1]
+            # out from the axis until the farthest corner is ``depth`` beyond the nearest facet's plane
+            dphi = 2.0 * math.pi / facets
+            phi_k = dphi * round(phi / dphi)
+            facet_normal = math.cos(phi_k) * e[0] + math.sin(phi_k) * e[1]
+            reach = (world @ facet_normal).max()
+            centre = rng.uniform(-1.0, 1.0) * side * np.array([1.0, 0.0, 0.0]) + (
+                R - reach + depth) / (radial @ facet_normal) * radial
+        elif kind == "obstacle":
+            vertices, tris = box_mesh(side)
+            mesh = ct.mesh_walls(vertices, tris)
+            other = []
+            direction = rng.normal(size=3)
+            direction /= np.linalg.norm(direction)
+            # towards the obstacle along -direction until the bodies first touch, then ``depth`` more
+            lo, hi = 0.0, 4.0 * side
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                p2 = Particles.polyhedra([mid * direction, [0.0, 0.0, 0.0]], [cube, cube], GLASS["density"],
+                                         orientation=np.array([q, [1.0, 0.0, 0.0, 0.0]]))
+                if _overlap_of(p2)[0] > 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            centre = (hi - depth) * direction
+        else:
+            raise InputError("kind", f"{kind!r}", "plane, cylinder or obstacle")
+        results = []
+        for walls in (mesh, other):
+            if kind == "obstacle" and not walls:
+                p = Particles.polyhedra([centre, [0.0, 0.0, 0.0]], [cube, cube], GLASS["density"],
+                                        fixed=[False, True], orientation=np.array([q, [1.0, 0.0, 0.0, 0.0]]))
+            else:
+                p = Particles.polyhedra([centre], cube, GLASS["density"], orientation=q[None, :])
+            dem = DEM(p, mat, walls=walls, overlap_tolerance=1.0)
+            results.append((dem.force[0].copy(), dem.torque[0].copy(),
+                            int(dem.stats_arr[1] if walls else dem.stats_arr[0])))
+        (f_mesh, t_mesh, n_mesh), (f_ref, t_ref, n_ref) = results
+        scale = float(np.linalg.norm(f_ref))
+        key = f"{n_mesh}/{n_ref}"
+        contacts[key] = contacts.get(key, 0) + 1
+        if kind == "cylinder":
+            # the overlap itself, summed over the triangles and over the wedges: the same solid
+            p = Particles.polyhedra([centre], cube, GLASS["density"], orientation=q[None, :])
+            geo = hc.Geometry(p)
+            geo.update(p.position, p.orientation)
+            packed = np.array([w.packed() for w in mesh])
+            hc.link_mesh(packed, [w.crease_angle for w in mesh])
+            pieces = geo.mesh_pieces(0, packed)
+            rows = geo.curved_wall(0, other[0].packed()[None, :], 0)
+            sums = [np.r_[t[:, 0].sum(), (t[:, 0, None] * t[:, 1:4]).sum(axis=0), t[:, 4:10].sum(axis=0)]
+                    for t in (pieces[:, 1:], rows[:, :10])]
+            volume = max(float(sums[1][0]), 1e-300)
+            worst_v = max(worst_v, abs(sums[0][0] - sums[1][0]) / volume,
+                          float(np.linalg.norm(sums[0][1:4] - sums[1][1:4])) / (volume * side),
+                          float(np.linalg.norm(sums[0][4:] - sums[1][4:])) / float(np.linalg.norm(sums[1][4:7])))
+            if n_mesh != n_ref:
+                # the wedges of adjacent facets that both hold overlap are one contact in the
+                # revolved wall even when the pieces are apart (two corners through the surface);
+                # the mesh joins pieces only across a shared edge: here they differ
+                continue
+        if scale == 0.0:
+            continue
+        worst_f = max(worst_f, float(np.linalg.norm(f_mesh - f_ref)) / scale)
+        worst_t = max(worst_t, float(np.linalg.norm(t_mesh - t_ref)) / (scale * side))
+    out = {"force_error": worst_f, "torque_error": worst_t, "contacts": contacts, "trials": trials}
+    if kind == "cylinder":
+        out["overlap_error"] = worst_v
+    return out
+
+
+def cube_in_groove(tilt_deg: float = 30.0, crease_deg: float = 30.0, side: float = 1.0e-3, friction: float = 0.3,
+                   duration: float = 0.06, stiffness: float = 1.0e4, restitution: float = 0.3, g: float = 9.81,
+                   opening_deg: float = 90.0) -> dict:
+    """A cube lying in a V groove of the given opening (axis x; its sides z = |y| tan(half the
+    supplement) as a mesh of four triangles, the valley their shared edge), with an edge down
+    and two faces flush on the sides, under gravity tilted by ``tilt_deg`` about y along the
+    axis (ramped up over the first quarter). The valley is a crease when its fold (180 deg less the
+    opening) exceeds ``crease_deg``: then the cube makes two contacts, whose normals lean by
+    beta = 90 deg - opening / 2 from the vertical, and the rigid answer is as in the cylinder's
+    groove, g (sin theta - mu cos theta / cos beta) along the axis (holding while tan theta <= mu
+    / cos beta); a joined valley makes one contact with a vertical normal, g (sin theta - mu cos
+    theta). Returns the acceleration (fitted over the last half), both answers, the wall contacts at
+    the end and the centre's height against the rigid a sin(opening / 2 + 45 deg) / sqrt(2)."""
+    half = math.radians(opening_deg) / 2.0
+    beta = math.pi / 2 - half  # each side's normal from the vertical
+    L, W = 20.0 * side, 2.0 * side
+    slope = math.tan(beta)
+    vertices = np.array([[x, y, abs(y) * slope] for x in (-L, L) for y in (-W, 0.0, W)])
+    # corners: 0 (-L,-W) 1 (-L,0) 2 (-L,W) 3 (L,-W) 4 (L,0) 5 (L,W); counter-clockwise from above
+    tris = [(0, 3, 4), (0, 4, 1), (1, 4, 5), (1, 5, 2)]
+    mesh = ct.mesh_walls(vertices, tris, crease_angle=math.radians(crease_deg))
+    # the cube turned about x so that two faces lie on the sides (a square in the y-z section)
+    turn = math.pi / 4 if opening_deg == 90.0 else 0.0
+    if opening_deg != 90.0:
+        raise InputError("groove.opening_deg", f"{opening_deg}", "90 (the cube's faces flush on both sides)")
+    q = np.array([[math.cos(turn / 2), math.sin(turn / 2), 0.0, 0.0]])
+    height = side / math.sqrt(2.0)  # its lowest edge in the valley, its centre a/2 from each side
+    p = Particles.polyhedra([[0.0, 0.0, height + 1e-3 * side]], box_vertices(side, side, side), GLASS["density"],
+                            orientation=q)
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    dem = DEM(p, mat, walls=mesh, gravity=(0.0, 0.0, -g))
+    t = math.radians(tilt_deg)
+    ramp = 0.25 * duration
+
+    def sample(d):
+        tilt = t * min(1.0, d.time / ramp)
+        d.gravity[:] = (g * math.sin(tilt), 0.0, -g * math.cos(tilt))
+        return d.time, p.position[0, 0], p.velocity[0, 0], p.position[0, 2], d.stats.wall_contacts
+
+    r = _settled_run(dem, p, duration, sample)
+    late = r[:, 0] > 0.5 * duration
+    return {"acceleration": float(np.polyfit(r[late, 0], r[late, 2], 1)[0]),
+            "acceleration_rigid": max(0.0, g * (math.sin(t) - friction * math.cos(t) / math.cos(beta))),
+            "acceleration_one_contact": max(0.0, g * (math.sin(t) - friction * math.cos(t))),
+            "wall_contacts": int(r[-1, 4]), "height": float(p.position[0, 2]), "height_rigid": height,
+            "displacement": float(r[-1, 1]), "steps": dem.steps}
+
+
+def cube_sliding_on_mesh(speed: float = 0.05, friction: float = 0.3, side: float = 1.0e-3, cells: int = 16,
+                         stiffness: float = 1.0e4, restitution: float = 0.3, g: float = 9.81,
+                         duration: float = 0.04, heading_deg: float = 20.0) -> dict:
+    """A cube launched face down at ``speed`` (heading ``heading_deg`` from x) on a flat floor,
+    once a mesh of ``cells`` x ``cells`` squares (0.5 side each, so the contact moves across
+    many triangles and edges) and once the plane z = 0, slowing by friction to rest. The two are
+    the same solid: the paths must agree to round-off, which they do only if the tangential
+    spring moves with the contact from triangle to triangle (a spring reset at each crossing
+    would give much less than mu m g at the crossings). Rigid answer for the slide: v0^2 / (2 mu g).
+    Returns the two final positions, their difference / side, the slide length and its rigid
+    value, and the triangles the contact crossed (the history rows it was moved between)."""
+    heading = math.radians(heading_deg)
+    direction = np.array([math.cos(heading), math.sin(heading), 0.0])
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
+    m = GLASS["density"] * side**3
+    # centred on the floor's middle: half the rigid slide before it, half after
+    start = np.r_[-0.25 * speed**2 / (friction * g) * direction[:2], side / 2 - m * g / stiffness]
+    finals, crossed = [], 0
+    vertices, tris = grid_mesh(0.25 * cells * side, cells)
+    for walls in (ct.mesh_walls(vertices, tris), [ct.Wall("plane", point=(0.0, 0.0, 0.0), normal=(0.0, 0.0, 1.0))]):
+        p = Particles.polyhedra([start], box_vertices(side, side, side), GLASS["density"],
+                                velocity=[speed * direction])
+        dem = DEM(p, mat, walls=walls, gravity=(0.0, 0.0, -g))
+        owners = set()
+
+        def sample(d):
+            if len(walls) > 1:
+                held = np.flatnonzero(d.whist[:: hc.WALL_RUNS, 3] < 0.5 * hc.FREE_SLOT)
+                owners.update(held.tolist())
+            return d.time, float(np.linalg.norm(p.velocity[0]))
+
+        r = _settled_run(dem, p, duration, sample)
+        finals.append(p.position[0].copy())
+        if len(walls) > 1:
+            crossed = len(owners)
+            stopped = float(r[-1, 1])
+    slide = float(np.linalg.norm((finals[1] - start)[:2]))
+    return {"final_mesh": finals[0].tolist(), "final_plane": finals[1].tolist(),
+            "difference": float(np.linalg.norm(finals[0] - finals[1])) / side, "slide": slide,
+            "slide_rigid": speed**2 / (2 * friction * g), "triangles_holding": crossed, "final_speed": stopped}
+
+
+def mixed_set_on_mesh(radius: float = 0.3e-3, side: float = 1.0e-3, stiffness: float = 1.0e4,
+                      duration: float = 0.03, g: float = 9.81) -> dict:
+    """A sphere and a cube, side by side on a flat floor of 4 x 4 squares (each two triangles),
+    the sphere just over a shared diagonal and the cube across several edges, settling under
+    gravity: each makes one contact (the sphere's edge is shared, as in ``contacts.wall_forces``;
+    the cube's pieces are joined), so each sinks by m g / k_n. Returns both sinks, the closed
+    form, and the wall contacts at the end."""
+    vertices, tris = grid_mesh(2.0 * side, 4)
+    walls = ct.mesh_walls(vertices, tris)
+    cube = Particles.polyhedra([[-0.8 * side, 0.1 * side, side / 2 + 1e-6]], box_vertices(side, side, side),
+                               GLASS["density"])
+    ball = Particles(np.array([[0.5 * side, 0.5 * side, radius + 1e-6]]), radius, GLASS["density"], False)
+    p = Particles.concatenate([cube, ball])
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=0.3, friction=0.5)
+    dem = DEM(p, mat, walls=walls, gravity=(0.0, 0.0, -g))
+    dem.run(duration, chunk=1000)
+    return {"cube_sink": float(side / 2 - p.position[0, 2]), "cube_sink_ref": float(p.mass[0] * g / stiffness),
+            "sphere_sink": float(radius - p.position[1, 2]), "sphere_sink_ref": float(p.mass[1] * g / stiffness),
+            "wall_contacts": int(dem.stats_arr[1]), "steps": dem.steps}
