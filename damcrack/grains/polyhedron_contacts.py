@@ -1000,21 +1000,17 @@ def _triangle_plane(walls, w, q, nx, ny, nz):
     return -sx, -sy, -sz, -(sx * px + sy * py + sz * pz)
 
 
-@njit(cache=True)
-def triangle_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reach, tol, F, C, T, cap, ang):
-    """Part of polyhedron i (centroid c, circumradius ``reach``) in the solid of triangle wall w:
-    behind its plane and inside its three edge planes (:func:`_triangle_plane`), a clip by at
-    most four planes. Returns (V, c (3), S_A (3), S_B (3)) as :func:`_measure`, V = 0 if none.
-    Skipped before clipping: a grain farther from the triangle's centroid than its corners'
-    reach plus (3 + 2 L) ``reach`` (L, packed column 13: the largest tan(fold / 2) of its
-    valley edges, whose bisectors lean out beyond the triangle), one wholly in front of or
-    behind its plane (a grain through a one-sided wall acts on nothing), or with no corner
-    behind it."""
+@njit(cache=True, inline="always")
+def _triangle_near(walls, w, cx, cy, cz, reach):
+    """Whether the ball of radius ``reach`` about c may reach triangle wall w's solid: not wholly
+    in front of or behind its plane, and within its corners' reach of its centroid plus
+    (3 + 2 L) ``reach`` (L, packed column 13: see :func:`triangle_overlap`). Inlined in the
+    walls' loop: most triangles of a mesh are far from a grain, and a call costs more than the
+    test."""
     nx, ny, nz = _triangle_normal(walls, w)
-    d0 = nx * walls[w, 1] + ny * walls[w, 2] + nz * walls[w, 3]
-    h = nx * cx + ny * cy + nz * cz - d0
+    h = nx * (cx - walls[w, 1]) + ny * (cy - walls[w, 2]) + nz * (cz - walls[w, 3])
     if h >= reach or h <= -reach:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return False
     gx = (walls[w, 1] + walls[w, 4] + walls[w, 7]) / 3.0
     gy = (walls[w, 2] + walls[w, 5] + walls[w, 8]) / 3.0
     gz = (walls[w, 3] + walls[w, 6] + walls[w, 9]) / 3.0
@@ -1025,8 +1021,23 @@ def triangle_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
         dz = walls[w, 3 + 3 * k] - gz
         corners = max(corners, dx * dx + dy * dy + dz * dz)
     bound = math.sqrt(corners) + (3.0 + 2.0 * walls[w, 13]) * reach
-    if (cx - gx) ** 2 + (cy - gy) ** 2 + (cz - gz) ** 2 > bound * bound:
+    return (cx - gx) ** 2 + (cy - gy) ** 2 + (cz - gz) ** 2 <= bound * bound
+
+
+@njit(cache=True)
+def triangle_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reach, tol, F, C, T, cap, ang):
+    """Part of polyhedron i (centroid c, circumradius ``reach``) in the solid of triangle wall w:
+    behind its plane and inside its three edge planes (:func:`_triangle_plane`), a clip by at
+    most four planes. Returns (V, c (3), S_A (3), S_B (3)) as :func:`_measure`, V = 0 if none.
+    Skipped before clipping: a grain farther from the triangle's centroid than its corners'
+    reach plus (3 + 2 L) ``reach`` (L, packed column 13: the largest tan(fold / 2) of its
+    valley edges, whose bisectors lean out beyond the triangle), one wholly in front of or
+    behind its plane (a grain through a one-sided wall acts on nothing), or with no corner
+    behind it."""
+    if not _triangle_near(walls, w, cx, cy, cz, reach):
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    nx, ny, nz = _triangle_normal(walls, w)
+    d0 = nx * walls[w, 1] + ny * walls[w, 2] + nz * walls[w, 3]
     behind = False
     for corner in range(nvert[i]):
         if nx * wv[i, corner, 0] + ny * wv[i, corner, 1] + nz * wv[i, corner, 2] < d0:
@@ -1485,6 +1496,10 @@ def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, w
                           pos[i, 0] - rc * nx, pos[i, 1] - rc * ny, pos[i, 2] - rc * nz, nx, ny, nz)
             continue
         if int(walls[w, 0]) == ct.TRIANGLE:  # a mesh's triangle: its piece, gathered below
+            if not _triangle_near(walls, w, pos[i, 0], pos[i, 1], pos[i, 2], radius[i]):
+                whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
+                whist[base, 3] = FREE_SLOT
+                continue
             vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = triangle_overlap(
                 walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2], radius[i], tol, F, C,
                 T, cap, ang)
