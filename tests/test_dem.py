@@ -123,6 +123,25 @@ def test_shared_mesh_edge_is_one_contact(kind, x, contacts):
     assert out["wall_contacts"] == contacts
 
 
+def test_sphere_near_a_mesh_vertex_is_one_contact():
+    # within about 5e-5 r of a vertex the triangles that share only it tie with the face on the
+    # gap's 1e-9 r tolerance while their nearest points are apart: before 2026-12-18 such a sphere
+    # was met two or three times (twice or thrice its force); now once, with the face's gap
+    from damcrack.grains import polyhedron_experiments as px
+
+    vertices, tris = px.grid_mesh(2e-3, 4)
+    walls = ct.mesh_walls(vertices, tris)
+    mat = ct.ContactMaterial(model="linear", normal_stiffness=1e4, restitution=0.3, friction=0.5)
+    r, depth = 0.3e-3, 1e-7
+    for dx, dy in [(0.0, 0.0), (0.0, 1e-12), (2e-12, 1e-12), (1e-10, 0.0), (3e-9, 1e-9), (0.0, 1e-8),
+                   (1e-8, -2e-8), (1e-7, 3e-8), (-1e-6, 2e-6)]:
+        for vx, vy in ((1e-3, 1e-3), (0.0, 1e-3), (1e-3, 0.0)):
+            p = Particles(np.array([[vx + dx, vy + dy, r - depth]]), r, 2500.0, False)
+            dem = DEM(p, mat, walls=walls)
+            assert dem.stats_arr[1] == 1
+            assert dem.force[0, 2] == pytest.approx(1e4 * depth, rel=1e-9)
+
+
 def test_disk_crosses_polyline_joints_as_one_line():
     out = ex.grain_across_polyline_joints("lone-disk", 0.0, duration=0.14)
     assert out["x"] > -0.2e-3  # two joints crossed

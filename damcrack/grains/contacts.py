@@ -1000,8 +1000,9 @@ def wall_gap(walls, w, px, py, pz, r):
 def _shared_contact(walls, w, gap, px, py, pz, r):
     """Whether mesh wall w's contact with the particle at p (centre distance ``gap`` < r) is one
     that another mesh wall makes already: w's nearest point q lies on an edge, a vertex or an end
-    of w, and a mesh wall v in contact that is nearer (or as near, with its own nearest point
-    inside its face, or with a lower index) holds q too (within 1e-9 r). A sphere over the shared
+    of w, and a mesh wall v in contact that is nearer (or as near, within 1e-9 r, with its own
+    nearest point inside its face, or a smaller gap, or the same and a lower index) holds q too
+    (within sqrt(2e-9) r, the sideways offset that changes a gap by 1e-9 r). A sphere over the shared
     edge of a flat mesh then meets one triangle, not two, and one beside the edge is not pushed by
     the neighbour's edge; in a valley or on a ridge each face in contact still acts (a face
     contact, q inside w, is never dropped)."""
@@ -1009,6 +1010,10 @@ def _shared_contact(walls, w, gap, px, py, pz, r):
     if inside:
         return False
     tol = 1e-9 * r
+    # two gaps within tol of each other may have nearest points sqrt(2 r tol) apart (the gap grows
+    # with the square of a sideways offset): near a vertex shared by triangles that share no edge,
+    # whose gaps tie, the points are compared on that length, else such a sphere is met 2-3 times
+    near = 2.0 * r * tol
     for v in range(walls.shape[0]):
         kind = int(walls[v, 0])
         if v == w or (kind != TRIANGLE and kind != SEGMENT):
@@ -1019,12 +1024,13 @@ def _shared_contact(walls, w, gap, px, py, pz, r):
         nearer = gv < gap - tol
         if not nearer and gv <= gap + tol:
             # as near: a face contact wins (beside a joint the end's distance exceeds the face's by
-            # less than the tolerance), else the lower index
+            # less than the tolerance), else the smaller gap (a vertex's, a hair farther than an
+            # edge's through the foot, loses to it), else the lower index
             _, _, _, face = mesh_closest(walls, v, px, py, pz)
-            nearer = face or v < w
+            nearer = face or gv < gap or (gv == gap and v < w)
         if nearer:
             ux, uy, uz, _ = mesh_closest(walls, v, qx, qy, qz)
-            if (ux - qx) * (ux - qx) + (uy - qy) * (uy - qy) + (uz - qz) * (uz - qz) <= tol * tol:
+            if (ux - qx) * (ux - qx) + (uy - qy) * (uy - qy) + (uz - qz) * (uz - qz) <= near:
                 return True
     return False
 
