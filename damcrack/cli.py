@@ -556,6 +556,39 @@ def _cmd_grains_silo(args) -> int:
     return 0
 
 
+def _cmd_grains_mesh_check(args) -> int:
+    import math
+
+    import meshio
+    import numpy as np
+
+    from . import io
+    from .grains import contacts as ct
+
+    walls = ct.read_mesh_walls(args.mesh, scale=args.scale, flip=args.flip,
+                               crease_angle=math.radians(args.crease_angle))
+    rep = ct.mesh_report(walls)
+    corners = rep.pop("corners")
+    cells = {k: rep.pop(k) for k in ("cell_free_edges", "cell_creases", "cell_lean")}
+    out = Path(args.out)
+    summary = {"mesh": str(args.mesh), "scale": args.scale, "flip": args.flip, "crease_angle_deg": args.crease_angle,
+               **rep}
+    io.write_json(out / "mesh_check.json", summary)
+    points = corners.reshape(-1, 3)
+    picture = meshio.Mesh(points, [("triangle", np.arange(len(points)).reshape(-1, 3))],
+                          cell_data={"free_edges": [cells["cell_free_edges"].astype(np.int32)],
+                                     "creases": [cells["cell_creases"].astype(np.int32)],
+                                     "valley_lean": [cells["cell_lean"]]})
+    io.write_meshio(out / "walls.vtu", picture)
+    if not args.quiet:
+        print(f"{rep['triangles']} triangles, area {rep['area']:.4g} m^2: {rep['joined_edges']} edges joined, "
+              f"{rep['crease_edges']} creases (valleys sharper than {args.crease_angle:g} deg), {rep['free_edges']} "
+              f"free; {'closed' if rep['closed'] else 'open'}; box {np.round(rep['lo'], 6).tolist()} to "
+              f"{np.round(rep['hi'], 6).tolist()} m")
+        print(f"wrote {out / 'mesh_check.json'} and {out / 'walls.vtu'}")
+    return 0
+
+
 def _cmd_grains_sieve(args) -> int:
     from . import io
     from .grains import experiments as ex
@@ -817,6 +850,16 @@ def build_parser() -> argparse.ArgumentParser:
     grv.add_argument("--out", default="results/grains/sieve")
     grv.add_argument("--quiet", action="store_true")
     grv.set_defaults(func=_cmd_grains_sieve)
+    grm = gsub.add_parser("mesh-check", help="read a wall mesh (STL, OBJ, VTK, ...) as the DEM's triangle walls: its "
+                          "shared edges, creases and free edges, and a ParaView picture of them")
+    grm.add_argument("mesh", help="surface mesh file (meshio): triangles counter-clockwise seen from the grains")
+    grm.add_argument("--scale", type=float, default=1.0, help="metres per file unit (1e-3 for a drawing in mm)")
+    grm.add_argument("--flip", action="store_true", help="turn every triangle over (the grains on the other side)")
+    grm.add_argument("--crease-angle", type=float, default=30.0,
+                     help="a valley whose normals turn by more is a crease: two contacts for a grain across it [deg]")
+    grm.add_argument("--out", default="results/grains/mesh")
+    grm.add_argument("--quiet", action="store_true")
+    grm.set_defaults(func=_cmd_grains_mesh_check)
     grh = gsub.add_parser("heap", help="DEM angle of repose: spheres poured onto a fixed base (periodic slab)")
     grh.add_argument("--friction", type=float, default=0.5)
     grh.add_argument("--rolling-friction", type=float, default=0.0)

@@ -141,3 +141,35 @@ def test_cli_silo_with_a_mesh_column(tmp_path):
     # a mesh is of triangles: not a 2D wall
     assert main(["grains", "silo", "--hopper-angle", "30", "--hopper-walls", "mesh", "--out", str(out),
                  "--quiet"]) == 2
+
+
+def test_mesh_file_read_checked_and_used(tmp_path):
+    import json
+
+    import meshio
+
+    from damcrack.cli import main
+
+    vertices, tris = px.box_mesh(4.0)  # a 4 mm box drawn in mm, normals out
+    path = tmp_path / "box.stl"
+    meshio.write(path, meshio.Mesh(vertices, [("triangle", tris)]))  # binary STL: corners per facet
+    walls = ct.read_mesh_walls(path, scale=1e-3, flip=True)  # the grains inside
+    rep = ct.mesh_report(walls)
+    assert rep["triangles"] == 12 and rep["closed"] and rep["free_edges"] == 0
+    assert rep["crease_edges"] == 12 and rep["joined_edges"] == 6  # the box's edges, the faces' diagonals
+    assert np.allclose(rep["hi"], 2e-3) and rep["area"] == pytest.approx(6 * 16e-6, rel=1e-12)
+    # a cube resting on the box's floor sinks m g / k, as on a plane
+    p = Particles.polyhedra([[0.3e-3, -0.2e-3, -2e-3 + 0.5 * SIDE + 1e-7]], CUBE, 2500.0)
+    dem = DEM(p, LINEAR, walls=walls, gravity=(0.0, 0.0, -9.81))
+    dem.run(0.02, chunk=1000)
+    sink = -2e-3 + 0.5 * SIDE - p.position[0, 2]
+    assert dem.stats_arr[1] == 1 and sink == pytest.approx(p.mass[0] * 9.81 / 1.0e4, rel=1e-5)
+    out = tmp_path / "check"
+    assert main(["grains", "mesh-check", str(path), "--scale", "1e-3", "--flip", "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "mesh_check.json").read_text())
+    assert summary["crease_edges"] == 12 and (out / "walls.vtu").stat().st_size > 0
+    assert main(["grains", "mesh-check", str(tmp_path / "none.stl"), "--out", str(out), "--quiet"]) == 2
+    lines = tmp_path / "lines.vtu"
+    meshio.write(lines, meshio.Mesh(vertices, [("line", np.array([[0, 1], [1, 2]]))]))
+    with pytest.raises(InputError, match="no triangles"):
+        ct.read_mesh_walls(lines)

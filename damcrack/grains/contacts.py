@@ -38,6 +38,8 @@ cones (a hopper) and triangles (a mesh), each with its own material.
 from __future__ import annotations
 
 import math
+import os
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -388,6 +390,80 @@ def mesh_walls(vertices, triangles, material=None, crease_angle: float = math.ra
         raise InputError("walls.mesh.triangles", f"indices {tri.min()} to {tri.max()}", f"0 to {len(v) - 1}")
     return [Wall("triangle", vertices=tuple(map(tuple, v[list(t)])), material=material, crease_angle=crease_angle)
             for t in tri]
+
+
+def read_mesh_walls(path, scale: float = 1.0, flip: bool = False, material=None,
+                    crease_angle: float = math.radians(30.0)) -> list[Wall]:
+    """Triangle walls from a surface mesh file that meshio reads (STL, OBJ, PLY, VTK/VTU, ...):
+    its triangles (quadrilaterals split in two; other cells ignored), corners times ``scale``
+    (1e-3 for a drawing in mm), corners that coincide exactly merged (an STL repeats them per
+    facet). Each triangle must run counter-clockwise seen from the grains' side, as a closed
+    solid's outward normals do on its inner surface when the grains are inside it; ``flip``
+    turns every triangle over."""
+    import meshio
+
+    if not os.path.isfile(path):
+        raise InputError("walls.mesh.file", f"{path}: no such file", "a surface mesh file (STL, OBJ, PLY, VTK, ...)")
+    try:
+        with warnings.catch_warnings():  # meshio's STL reader tests a binary file's size in int32
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mesh = meshio.read(path)
+    except Exception as exc:  # meshio raises its own types, OSError, ValueError, ...
+        raise InputError("walls.mesh.file", f"{path}: {exc}", "a surface mesh that meshio reads "
+                         "(STL, OBJ, PLY, VTK, ...)") from None
+    if not (math.isfinite(scale) and scale > 0):
+        raise InputError("walls.mesh.scale", f"{scale}", "> 0 (metres per file unit)")
+    tris = []
+    for block in mesh.cells:  # cell blocks, one per cell type
+        if block.type == "triangle":
+            tris.append(block.data)
+        elif block.type == "quad":
+            tris += [block.data[:, [0, 1, 2]], block.data[:, [0, 2, 3]]]
+    if not tris:
+        raise InputError("walls.mesh.file", f"{path}: no triangles or quadrilaterals "
+                         f"({', '.join(sorted({c.type for c in mesh.cells})) or 'no cells'})",
+                         "a surface mesh of triangles")
+    points = np.asarray(mesh.points, float)
+    if points.shape[1] == 2:
+        points = np.column_stack([points, np.zeros(len(points))])
+    if not np.isfinite(points).all():
+        raise InputError("walls.mesh.file", f"{path}: non-finite coordinates", "finite corner coordinates")
+    unique, index = np.unique(points[:, :3], axis=0, return_inverse=True)
+    tri = index.ravel()[np.concatenate(tris)]
+    if flip:
+        tri = tri[:, [0, 2, 1]]
+    area = np.linalg.norm(np.cross(unique[tri[:, 1]] - unique[tri[:, 0]], unique[tri[:, 2]] - unique[tri[:, 0]]),
+                          axis=1)
+    if np.any(area == 0):
+        raise InputError("walls.mesh.file", f"{path}: triangle {int(np.flatnonzero(area == 0)[0])} is degenerate "
+                         "(its corners on a line)", "triangles of non-zero area")
+    return mesh_walls(unique * scale, tri, material=material, crease_angle=crease_angle)
+
+
+def mesh_report(walls) -> dict:
+    """What the polyhedra's contact makes of a triangle mesh (:func:`~damcrack.grains.
+    polyhedron_contacts.link_mesh`): triangles, the edges joined, creased and free, whether it is
+    closed, its bounding box, the sharpest fold, and per triangle its free edges, creases and
+    lean (for a picture). Raises the linker's InputError for a mesh it refuses."""
+    from .polyhedron_contacts import link_mesh
+
+    packed = np.array([w.packed() for w in walls]).reshape(-1, WALL_WIDTH)
+    tri = packed[:, 0] == TRIANGLE
+    if not tri.any():
+        raise InputError("walls.kind", "no triangle walls", "a mesh of triangles")
+    packed = packed[tri]
+    link_mesh(packed, [w.crease_angle for w, t in zip(walls, tri) if t])
+    codes = packed[:, 10:13]
+    corners = packed[:, 1:10].reshape(-1, 3, 3)
+    return {"triangles": int(len(packed)), "joined_edges": int((codes > 0).sum()) // 2,
+            "crease_edges": int((codes < 0).sum()) // 2, "free_edges": int((codes == 0).sum()),
+            "closed": bool((codes != 0).all()), "lo": corners.reshape(-1, 3).min(axis=0).tolist(),
+            "hi": corners.reshape(-1, 3).max(axis=0).tolist(),
+            "largest_valley_lean": float(packed[:, 13].max()),
+            "area": float(0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]),
+                                               axis=1).sum()),
+            "cell_free_edges": (codes == 0).sum(axis=1), "cell_creases": (codes < 0).sum(axis=1),
+            "cell_lean": packed[:, 13].copy(), "corners": corners}
 
 
 def revolved_mesh(heights, radii, point=(0.0, 0.0, 0.0), axis=(0.0, 0.0, 1.0), facets: int = 48,
