@@ -130,12 +130,12 @@ def test_cli_silo_with_a_mesh_column(tmp_path):
     from damcrack.cli import main
 
     out = tmp_path / "silo"
-    assert main(["grains", "silo", "--3d", "--shape", "cube", "--orifice-ratio", "4", "--width-ratio", "8",
-                 "--fill-ratio", "4", "--hopper-walls", "mesh", "--mesh-facets", "24", "--target-exits", "10",
-                 "--out", str(out), "--quiet"]) == 0
+    # spheres (6 s; cubes take a minute, and their mesh contact is tested above)
+    assert main(["grains", "silo", "--3d", "--orifice-ratio", "4", "--width-ratio", "8", "--fill-ratio", "4",
+                 "--hopper-walls", "mesh", "--mesh-facets", "24", "--target-exits", "10", "--out", str(out),
+                 "--quiet"]) == 0
     run = json.loads((out / "silo.json").read_text())["runs"][0]
-    # the column as one band of 24 sides, two triangles each, over the orifice plate (a hopper as a
-    # second band takes minutes of discharge: 45 deg, cubes, 163 s with two runs on two cores)
+    # the column as one band of 24 sides, two triangles each, over the orifice plate
     assert run["walls"] == "mesh" and run["wall_triangles"] == 48
     assert run["exits"] >= 10 and run["rate"] > 0 and run["worst_overlap"] < 0.25
     # a mesh is of triangles: not a 2D wall

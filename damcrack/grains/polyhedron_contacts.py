@@ -719,6 +719,22 @@ def revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
                        e1z, e2x, e2y, e2z)
 
 
+@njit(cache=True, inline="always")
+def _add_piece(runs, r, v, px, py, pz, a1, a2, a3, b1, b2, b3):
+    """Add a piece of overlap (volume v, centroid p, vector areas S_A = a, S_B = b) into row r of
+    ``runs`` (V, V c, S_A, S_B): the sums that make one contact of several pieces."""
+    runs[r, 0] += v
+    runs[r, 1] += v * px
+    runs[r, 2] += v * py
+    runs[r, 3] += v * pz
+    runs[r, 4] += a1
+    runs[r, 5] += a2
+    runs[r, 6] += a3
+    runs[r, 7] += b1
+    runs[r, 8] += b2
+    runs[r, 9] += b3
+
+
 @njit(cache=True)
 def _wedge_runs(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reach, tol, F, C, T, cap, ang, runs, alpha,
                 beta, gamma, z_lo, z_hi, k_first, k_count, m_facets, ox, oy, oz, ux, uy, uz, e1x, e1y, e1z, e2x, e2y,
@@ -808,17 +824,7 @@ def _wedge_runs(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz, reac
             open_run = True
             if kk == 0:
                 first_open = True
-        r = nruns - 1
-        runs[r, 0] += v
-        runs[r, 1] += v * px
-        runs[r, 2] += v * py
-        runs[r, 3] += v * pz
-        runs[r, 4] += a1
-        runs[r, 5] += a2
-        runs[r, 6] += a3
-        runs[r, 7] += b1
-        runs[r, 8] += b2
-        runs[r, 9] += b3
+        _add_piece(runs, nruns - 1, v, px, py, pz, a1, a2, a3, b1, b2, b3)
     if open_run and first_open and k_count == m_facets and nruns > 1:
         # the range is the whole circle and the last run runs on into the first: one contact
         r = nruns - 1
@@ -1513,16 +1519,7 @@ def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, w
                 for col in range(10):
                     runs[row, col] = 0.0
                 runs[row, 10] = w
-            runs[row, 0] += vol
-            runs[row, 1] += vol * cx
-            runs[row, 2] += vol * cy
-            runs[row, 3] += vol * cz
-            runs[row, 4] += sax
-            runs[row, 5] += say
-            runs[row, 6] += saz
-            runs[row, 7] += sbx
-            runs[row, 8] += sby
-            runs[row, 9] += sbz
+            _add_piece(runs, row, vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz)
             continue
         if int(walls[w, 0]) != ct.PLANE or walls[w, 7] > 0.0:  # a cylinder, a cone or a plate with a hole
             nruns = revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2],

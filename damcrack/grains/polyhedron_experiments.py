@@ -380,6 +380,22 @@ def _settled_run(dem, p, duration, sample):
     return np.array(record)
 
 
+def _tilted_run(dem, p, tilt, duration, g):
+    """Run ``dem`` (one grain ``p``) for ``duration`` with gravity tilted by ``tilt`` [rad] about y
+    towards +x, ramped up over the first quarter; returns the samples (time, x, v_x, z, wall
+    contacts) and the acceleration along x fitted over the last half."""
+    ramp = 0.25 * duration
+
+    def sample(d):
+        now = tilt * min(1.0, d.time / ramp)
+        d.gravity[:] = (g * math.sin(now), 0.0, -g * math.cos(now))
+        return d.time, p.position[0, 0], p.velocity[0, 0], p.position[0, 2], d.stats.wall_contacts
+
+    r = _settled_run(dem, p, duration, sample)
+    late = r[:, 0] > 0.5 * duration
+    return r, float(np.polyfit(r[late, 0], r[late, 2], 1)[0])
+
+
 def cube_in_cylinder(radius_ratio: float = 2.0, side: float = 1.0e-3, friction: float = 0.3,
                      tilt_deg: float = 0.0, duration: float = 0.1, stiffness: float = 1.0e4,
                      restitution: float = 0.3, g: float = 9.81, facets: int = 0) -> dict:
@@ -401,18 +417,10 @@ def cube_in_cylinder(radius_ratio: float = 2.0, side: float = 1.0e-3, friction: 
     wall = ct.Wall("cylinder", point=(0.0, 0.0, 0.0), axis=(1.0, 0.0, 0.0), radius=R, inside=True, facets=facets)
     dem = DEM(p, mat, walls=[wall], gravity=(0.0, 0.0, -g))
     t = math.radians(tilt_deg)
-    ramp = 0.25 * duration
-
-    def sample(d):
-        tilt = t * min(1.0, d.time / ramp)
-        d.gravity[:] = (g * math.sin(tilt), 0.0, -g * math.cos(tilt))
-        return d.time, p.position[0, 0], p.velocity[0, 0], p.position[0, 2], d.stats.wall_contacts
-
-    r = _settled_run(dem, p, duration, sample)
-    late = r[:, 0] > 0.5 * duration
+    r, acceleration = _tilted_run(dem, p, t, duration, g)
     beta = math.asin(a / (2 * R))
     return {"height": float(p.position[0, 2]), "height_rigid": z_rest, "tangent_plane_height": a / 2 - R,
-            "wall_contacts": int(r[-1, 4]), "acceleration": float(np.polyfit(r[late, 0], r[late, 2], 1)[0]),
+            "wall_contacts": int(r[-1, 4]), "acceleration": acceleration,
             "acceleration_rigid": max(0.0, g * (math.sin(t) - friction * math.cos(t) / math.cos(beta))),
             "acceleration_one_contact": max(0.0, g * (math.sin(t) - friction * math.cos(t))),
             "displacement": float(r[-1, 1]), "holding_angle_deg": math.degrees(math.atan(friction / math.cos(beta))),
@@ -789,16 +797,8 @@ def cube_in_groove(tilt_deg: float = 30.0, crease_deg: float = 30.0, side: float
     mat = ct.ContactMaterial(model="linear", normal_stiffness=stiffness, restitution=restitution, friction=friction)
     dem = DEM(p, mat, walls=mesh, gravity=(0.0, 0.0, -g))
     t = math.radians(tilt_deg)
-    ramp = 0.25 * duration
-
-    def sample(d):
-        tilt = t * min(1.0, d.time / ramp)
-        d.gravity[:] = (g * math.sin(tilt), 0.0, -g * math.cos(tilt))
-        return d.time, p.position[0, 0], p.velocity[0, 0], p.position[0, 2], d.stats.wall_contacts
-
-    r = _settled_run(dem, p, duration, sample)
-    late = r[:, 0] > 0.5 * duration
-    return {"acceleration": float(np.polyfit(r[late, 0], r[late, 2], 1)[0]),
+    r, acceleration = _tilted_run(dem, p, t, duration, g)
+    return {"acceleration": acceleration,
             "acceleration_rigid": max(0.0, g * (math.sin(t) - friction * math.cos(t) / math.cos(beta))),
             "acceleration_one_contact": max(0.0, g * (math.sin(t) - friction * math.cos(t))),
             "wall_contacts": int(r[-1, 4]), "height": float(p.position[0, 2]), "height_rigid": height,
