@@ -443,8 +443,8 @@ def read_mesh_walls(path, scale: float = 1.0, flip: bool = False, material=None,
 def mesh_report(walls) -> dict:
     """What the polyhedra's contact makes of a triangle mesh (:func:`~damcrack.grains.
     polyhedron_contacts.link_mesh`): triangles, the edges joined, creased and free, whether it is
-    closed, its bounding box, the sharpest fold, and per triangle its free edges, creases and
-    lean (for a picture). Raises the linker's InputError for a mesh it refuses."""
+    closed, its bounding box and area, the largest valley lean tan(fold / 2), and per triangle
+    its free edges, creases and lean (for a picture). Raises the linker's InputError for a mesh it refuses."""
     from .polyhedron_contacts import link_mesh
 
     packed = np.array([w.packed() for w in walls]).reshape(-1, WALL_WIDTH)

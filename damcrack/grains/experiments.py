@@ -391,7 +391,7 @@ def silo_discharge_3d(orifice_ratio: float, silo_ratio: float | None = None, fil
         raise InputError("silo.plate_thickness", f"{plate_thickness:g} d", "> 0 d for polyhedra")
     if walls not in ("revolved", "mesh"):
         raise InputError("silo.walls", f"{walls!r}", "revolved (cylinder and cone walls) or mesh (triangles)")
-    if walls == "mesh" and not (isinstance(mesh_facets, int) and mesh_facets >= 8):
+    if walls == "mesh" and not (isinstance(mesh_facets, int | np.integer) and mesh_facets >= 8):
         raise InputError("silo.mesh_facets", f"{mesh_facets}", "an integer >= 8")
     R, H, D0 = 0.5 * silo_ratio * d, fill_ratio * d, orifice_ratio * d
     v_mean = math.pi / 6 * d**3 * (1 + polydispersity**2 / 4)
