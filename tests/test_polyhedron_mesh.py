@@ -173,3 +173,19 @@ def test_mesh_file_read_checked_and_used(tmp_path):
     meshio.write(lines, meshio.Mesh(vertices, [("line", np.array([[0, 1], [1, 2]]))]))
     with pytest.raises(InputError, match="no triangles"):
         ct.read_mesh_walls(lines)
+
+
+def test_mesh_candidates_keep_the_near_triangles_only():
+    walls = _linked(ct.revolved_mesh((-10 * SIDE, 10 * SIDE), (3 * SIDE, 3 * SIDE), facets=96))
+    p = Particles.polyhedra([[0.0, 2.4 * SIDE, 0.0], [0.0, 0.0, 0.0]], CUBE, 2500.0)
+    start, idx = hc.mesh_candidates(p.position, p.radius, p.fixed, p.n_planes, walls, 0.1 * SIDE)
+    near = idx[start[0]:start[1]]
+    # the facets within (3 + 2 L) r of the grain (66 of 192 here), none across the column; the slender
+    # triangles' centroid bound alone would keep them all
+    centroid_y = (walls[near, 2] + walls[near, 5] + walls[near, 8]) / 3
+    assert 0 < near.size < 0.4 * walls.shape[0] and centroid_y.min() > 0.0
+    # every triangle the grain's ball reaches is listed (the DEM's per-step test is a subset)
+    packed = np.ascontiguousarray(walls)
+    reached = [w for w in range(len(packed)) if hc._triangle_near(packed, w, *p.position[0], p.radius[0])]
+    assert set(reached) <= set(near.tolist()) and reached
+    assert start[2] - start[1] == 0  # the grain on the axis reaches none

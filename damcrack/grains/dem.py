@@ -36,6 +36,10 @@ from . import polygon_contacts as pc
 from . import polyhedron_contacts as hc
 from .particles import ELLIPSE, POLYGON, POLYHEDRON, SPHERE, Particles, polygon_vertices, quaternion_step, z_quaternions
 
+# a grain moves at most half the skin between rebuilds of the Verlet list (the rebuild test):
+# the mesh triangles' candidate lists take that margin (and a hair for rounding)
+MESH_MARGIN = 0.5 * (1.0 + 1e-9)
+
 # an ellipse's contacts are those of its inscribed polygon of this many sides (its mass and inertia
 # stay the ellipse's): the outline lies within a (1 - cos(pi / 48)) = 0.2 % of a inside the ellipse
 ELLIPSE_SIDES = 48
@@ -272,13 +276,14 @@ def _free_rotation(q, moments, angmom, i, dt):
 def _advance_polyhedra(nsteps, dt, pos, vel, omega, angmom, orientation, moments, radius, inner, mass, inv_mass, fixed,
                        bv, nvert, bplanes, nplanes, loops, counts, wv, wn, wd, gravity, ext_acc, ext_ang, drag, force,
                        torque, box_lo, box_len, periodic, skin, max_radius, start, nbr, hist, pos_ref, walls, wprm,
-                       whist, prm, energy, stats, F, C, T, cap, ang, runs):
+                       whist, wstart, widx, prm, energy, stats, F, C, T, cap, ang, runs):
     """``nsteps`` velocity-Verlet steps of 3D convex polyhedra (:mod:`.polyhedron_contacts`).
     Rotation by the angular momentum L (world frame): L is kicked by the torque, the orientation
     turns in the drift as a free body at that L (:func:`_free_rotation`), and omega =
     R diag(1/I) R^T L is recomputed at the new orientation. Torque-free, L is conserved to
     round-off. The held angular acceleration ``ext_ang`` acts as the torque I_w ext_ang; the
-    background drag as -drag v and the torque -drag L."""
+    background drag as -drag v and the torque -drag L. The mesh triangles' candidate lists
+    (``wstart``, ``widx``) are rebuilt with the Verlet list, for half its skin."""
     n = pos.shape[0]
     half = 0.5 * dt
     vpred = np.zeros_like(vel)
@@ -327,10 +332,11 @@ def _advance_polyhedra(nsteps, dt, pos, vel, omega, angmom, orientation, moments
             nbr = new_nbr
             out = np.zeros((nbr.shape[0], hc.OUT_WIDTH))
             pos_ref[:, :] = pos
+            wstart, widx = hc.mesh_candidates(pos, radius, fixed, nplanes, walls, MESH_MARGIN * skin)
             stats[4] += 1
         hc.polyhedron_forces(pos, vpred, wpred, radius, inner, mass, inv_mass, fixed, orientation, bv, nvert, bplanes,
                              nplanes, loops, counts, wv, wn, wd, start, nbr, hist, box_len, periodic, prm, walls, wprm,
-                             whist, dt, force, torque, energy, stats, F, C, T, cap, ang, runs, out, wout)
+                             whist, wstart, widx, dt, force, torque, energy, stats, F, C, T, cap, ang, runs, out, wout)
         for i in range(n):
             if fixed[i]:
                 continue
@@ -346,7 +352,7 @@ def _advance_polyhedra(nsteps, dt, pos, vel, omega, angmom, orientation, moments
                 angmom[i, a] += half * tq[i, a]
             omega[i, 0], omega[i, 1], omega[i, 2] = _inertia_apply(orientation, moments, i, angmom[i, 0],
                                                                    angmom[i, 1], angmom[i, 2], -1)
-    return start, nbr, hist
+    return start, nbr, hist, wstart, widx
 
 
 @njit(cache=True)
@@ -586,6 +592,15 @@ class DEM:
             self.hrol = ct.carry_history(self.start, self.nbr, self.hrol, start, nbr, 3)
         self.start, self.nbr = start, nbr
         self.pos_ref = p.position.copy()
+        if getattr(self, "polyhedra", False):
+            self._mesh_candidates()
+
+    def _mesh_candidates(self):
+        """The triangles each polyhedron may reach before the next rebuild of the Verlet list (at
+        the reference positions; :func:`~.polyhedron_contacts.mesh_candidates`)."""
+        p = self.particles
+        self.wstart, self.widx = hc.mesh_candidates(self.pos_ref, p.radius, p.fixed, p.n_planes, self.wall_array,
+                                                    MESH_MARGIN * self.skin)
 
     def _refresh_forces(self):
         """Forces at the current state with zero history increment (after positions were set
@@ -612,9 +627,9 @@ class DEM:
         hc.polyhedron_forces(p.position, p.velocity, p.omega, p.radius, p.inner_radius, self.mass, self.inv_mass,
                              p.fixed, p.orientation, g.body_vertices, g.n_vertices, p.planes, p.n_planes, g.loops,
                              g.counts, g.vertices, g.normals, g.offsets, self.start, self.nbr, self.hist, self.box_len,
-                             self.periodic, self.prm, self.wall_array, self.wprm, self.whist, dt, self.force,
-                             self.torque, self.energy, self.stats_arr, b.faces, b.counts, b.tags, b.cap, b.angle,
-                             b.runs, np.zeros((self.nbr.size, hc.OUT_WIDTH)), np.zeros((p.count, 3)))
+                             self.periodic, self.prm, self.wall_array, self.wprm, self.whist, self.wstart, self.widx,
+                             dt, self.force, self.torque, self.energy, self.stats_arr, b.faces, b.counts, b.tags, b.cap,
+                             b.angle, b.runs, np.zeros((self.nbr.size, hc.OUT_WIDTH)), np.zeros((p.count, 3)))
 
     def reset(self):
         """Rebuild the neighbour list and forces after the positions were replaced from outside
@@ -662,6 +677,7 @@ class DEM:
                                      np.einsum("nij,nj->ni", p.world_inertia(), p.omega))
             self.angular_momentum[p.fixed] = 0.0
             self._omega_out = p.omega.copy()
+            self._mesh_candidates()  # for the restored reference positions
 
     def min_gap(self) -> float:
         """Smallest surface gap between particles, or to a wall [m] (a skin if none is listed);
@@ -791,14 +807,14 @@ class DEM:
                 self.angular_momentum[changed] = np.einsum("nij,nj->ni", p.world_inertia(changed), p.omega[changed])
             g = self.geometry
             b = g.clip
-            self.start, self.nbr, self.hist = _advance_polyhedra(
+            self.start, self.nbr, self.hist, self.wstart, self.widx = _advance_polyhedra(
                 int(nsteps), float(dt), p.position, p.velocity, p.omega, self.angular_momentum, p.orientation,
                 self.moments, p.radius, p.inner_radius, self.mass, self.inv_mass, p.fixed, g.body_vertices,
                 g.n_vertices, p.planes, p.n_planes, g.loops, g.counts, g.vertices, g.normals, g.offsets,
                 self.gravity, ext_a, ext_w, self.drag, self.force, self.torque,
                 self.box_lo, self.box_len, self.periodic, self.skin, self.max_radius, self.start, self.nbr, self.hist,
-                self.pos_ref, self.wall_array, self.wprm, self.whist, self.prm, self.energy, self.stats_arr, b.faces,
-                b.counts, b.tags, b.cap, b.angle, b.runs)
+                self.pos_ref, self.wall_array, self.wprm, self.whist, self.wstart, self.widx, self.prm, self.energy,
+                self.stats_arr, b.faces, b.counts, b.tags, b.cap, b.angle, b.runs)
         elif self.polygons:
             self.start, self.nbr, self.hist = _advance_polygons(
                 int(nsteps), float(dt), p.position, p.velocity, p.omega, self.theta, p.radius, p.inner_radius,

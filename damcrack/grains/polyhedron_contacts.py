@@ -1006,6 +1006,69 @@ def _triangle_plane(walls, w, q, nx, ny, nz):
     return -sx, -sy, -sz, -(sx * px + sy * py + sz * pz)
 
 
+@njit(cache=True)
+def mesh_candidates(pos, radius, fixed, nplanes, walls, margin):
+    """The triangle walls that may reach each free polyhedron while it stays within ``margin`` of
+    ``pos`` (the Verlet list's reference positions, margin half its skin): those within
+    (3 + 2 L) circumradii plus the margin of the grain's centroid, by the distance to the
+    triangle itself (a grain's part in the triangle's solid lies within 2 r behind it and its
+    foot within 2 r L of the triangle, :func:`triangle_overlap`), and, as a cheap first test,
+    by the distance to the triangle's centroid less its corners' reach. CSR (start (N + 1),
+    triangles in index order); none for fixed grains and the spheres of a mixed set (which
+    take every wall). Rebuilt with the Verlet list, so a grain's step visits the triangles near
+    it, not the whole mesh (a slender triangle's centroid bound alone would keep it for every
+    grain along it)."""
+    n = pos.shape[0]
+    nw = walls.shape[0]
+    tri = np.empty(nw, np.int64)
+    m = 0
+    for w in range(nw):
+        if int(walls[w, 0]) == ct.TRIANGLE:
+            tri[m] = w
+            m += 1
+    centre = np.empty((m, 3))
+    reach = np.empty(m)
+    for t in range(m):
+        w = tri[t]
+        for a in range(3):
+            centre[t, a] = (walls[w, 1 + a] + walls[w, 4 + a] + walls[w, 7 + a]) / 3.0
+        corners = 0.0
+        for k in range(3):
+            dx = walls[w, 1 + 3 * k] - centre[t, 0]
+            dy = walls[w, 2 + 3 * k] - centre[t, 1]
+            dz = walls[w, 3 + 3 * k] - centre[t, 2]
+            corners = max(corners, dx * dx + dy * dy + dz * dz)
+        reach[t] = math.sqrt(corners)
+    start = np.zeros(n + 1, np.int64)
+    for sweep in range(2):  # count, then fill
+        idx = np.empty(start[n] if sweep else 0, np.int64)
+        for i in range(n):
+            k = start[i]
+            if not (fixed[i] or nplanes[i] == 0):
+                for t in range(m):
+                    w = tri[t]
+                    bound = reach[t] + (3.0 + 2.0 * walls[w, 13]) * radius[i] + margin
+                    dx = pos[i, 0] - centre[t, 0]
+                    dy = pos[i, 1] - centre[t, 1]
+                    dz = pos[i, 2] - centre[t, 2]
+                    if dx * dx + dy * dy + dz * dz > bound * bound:
+                        continue
+                    qx, qy, qz, _ = ct._closest_on_triangle(pos[i, 0], pos[i, 1], pos[i, 2], walls, w)
+                    near = bound - reach[t]
+                    dx = pos[i, 0] - qx
+                    dy = pos[i, 1] - qy
+                    dz = pos[i, 2] - qz
+                    if dx * dx + dy * dy + dz * dz <= near * near:
+                        if sweep:
+                            idx[k] = w
+                        k += 1
+            if not sweep:
+                start[i + 1] = k
+        if sweep:
+            return start, idx
+    return start, np.empty(0, np.int64)
+
+
 @njit(cache=True, inline="always")
 def _triangle_near(walls, w, cx, cy, cz, reach):
     """Whether the ball of radius ``reach`` about c may reach triangle wall w's solid: not wholly
@@ -1474,15 +1537,16 @@ def _wall_contact(i, h, pos, vel, omega, mass, wprm, w, whist, dt, force, torque
 
 
 @njit(cache=True, inline="always")
-def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt, force,
-              torque, wout, F, C, T, cap, ang, runs):
+def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, wstart, widx,
+              dt, force, torque, wout, F, C, T, cap, ang, runs):
     """The walls' contacts of free particle i (planes, cylinders and cones by
     :func:`revolved_overlap`, one contact per separate piece, and the triangles of meshes by
     :func:`triangle_overlap`, their pieces gathered into contacts by :func:`_mesh_contacts`),
     added to its force and torque (only i's rows are written: the rows of different particles
     may run at once). ``whist``: WALL_RUNS rows per (particle, wall), the slip and (curved walls)
     the contact's azimuth, (triangles) 0 where the row holds a contact's spring, FREE_SLOT where
-    not. wout[i]: (contacts, elastic energy, largest mean depth)."""
+    not. ``wstart``, ``widx``: the triangles that may reach each grain (CSR, :func:`mesh_candidates`).
+    wout[i]: (contacts, elastic energy, largest mean depth)."""
     nw = walls.shape[0]
     tol = 1e-12 * radius[i]
     wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
@@ -1501,25 +1565,7 @@ def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, w
             _wall_contact(i, base, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, delta, 1.0,
                           pos[i, 0] - rc * nx, pos[i, 1] - rc * ny, pos[i, 2] - rc * nz, nx, ny, nz)
             continue
-        if int(walls[w, 0]) == ct.TRIANGLE:  # a mesh's triangle: its piece, gathered below
-            if not _triangle_near(walls, w, pos[i, 0], pos[i, 1], pos[i, 2], radius[i]):
-                whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
-                whist[base, 3] = FREE_SLOT
-                continue
-            vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = triangle_overlap(
-                walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2], radius[i], tol, F, C,
-                T, cap, ang)
-            if vol <= 0.0:
-                whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
-                whist[base, 3] = FREE_SLOT
-                continue
-            row = WALL_RUNS + min(npieces, MESH_PIECES - 1)
-            if npieces < MESH_PIECES:
-                npieces += 1
-                for col in range(10):
-                    runs[row, col] = 0.0
-                runs[row, 10] = w
-            _add_piece(runs, row, vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz)
+        if int(walls[w, 0]) == ct.TRIANGLE:  # a mesh's triangle: from the candidate list, below
             continue
         if int(walls[w, 0]) != ct.PLANE or walls[w, 7] > 0.0:  # a cylinder, a cone or a plate with a hole
             nruns = revolved_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2],
@@ -1550,6 +1596,29 @@ def _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, w
         mx, my, mz, area = _normal_area(vol, sax, say, saz, sbx, sby, sbz, nx, ny, nz)
         _wall_contact(i, base, pos, vel, omega, mass, wprm, w, whist, dt, force, torque, wout, vol, area, cx, cy, cz,
                       mx, my, mz)
+    # the triangles that may reach the grain (mesh_candidates, in index order); the others' rows
+    # are free already (a triangle leaves the list only far from the grain)
+    for k in range(wstart[i], wstart[i + 1]):
+        w = widx[k]
+        base = (i * nw + w) * WALL_RUNS
+        if not _triangle_near(walls, w, pos[i, 0], pos[i, 1], pos[i, 2], radius[i]):
+            whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
+            whist[base, 3] = FREE_SLOT
+            continue
+        vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz = triangle_overlap(
+            walls, w, wv, nvert, loops, counts, nplanes, i, pos[i, 0], pos[i, 1], pos[i, 2], radius[i], tol, F, C,
+            T, cap, ang)
+        if vol <= 0.0:
+            whist[base, 0] = whist[base, 1] = whist[base, 2] = 0.0
+            whist[base, 3] = FREE_SLOT
+            continue
+        row = WALL_RUNS + min(npieces, MESH_PIECES - 1)
+        if npieces < MESH_PIECES:
+            npieces += 1
+            for col in range(10):
+                runs[row, col] = 0.0
+            runs[row, 10] = w
+        _add_piece(runs, row, vol, cx, cy, cz, sax, say, saz, sbx, sby, sbz)
     if npieces > 0:
         _mesh_contacts(i, npieces, runs, walls, nw, pos, vel, omega, mass, wprm, whist, dt, force, torque, wout)
 
@@ -1564,21 +1633,21 @@ def _rows_parallel(pos, vel, omega, radius, inv_mass, nvert, nplanes, loops, cou
 
 
 @njit(cache=True, parallel=True)
-def _walls_parallel(pos, vel, omega, radius, mass, fixed, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt,
-                    force, torque, wout, F, C, T, cap, ang, runs):
+def _walls_parallel(pos, vel, omega, radius, mass, fixed, nvert, nplanes, loops, counts, wv, walls, wprm, whist, wstart,
+                    widx, dt, force, torque, wout, F, C, T, cap, ang, runs):
     for i in prange(pos.shape[0]):
         if fixed[i]:
             wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
             continue
         t = get_thread_id()
-        _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt, force,
-                  torque, wout, F[t], C[t], T[t], cap[t], ang[t], runs[t])
+        _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, wstart,
+                  widx, dt, force, torque, wout, F[t], C[t], T[t], cap[t], ang[t], runs[t])
 
 
 @njit(cache=True)
 def polyhedron_forces(pos, vel, omega, radius, inner, mass, inv_mass, fixed, orientation, bv, nvert, bplanes, nplanes,
-                      loops, counts, wv, wn, wd, start, nbr, hist, lengths, periodic, prm, walls, wprm, whist, dt,
-                      force, torque, energy, stats, F, C, T, cap, ang, runs, out, wout):
+                      loops, counts, wv, wn, wd, start, nbr, hist, lengths, periodic, prm, walls, wprm, whist, wstart,
+                      widx, dt, force, torque, energy, stats, F, C, T, cap, ang, runs, out, wout):
     """Contact forces and torques of every listed pair of polyhedra (half list) and of every free
     polyhedron with every plane wall, at the current positions and orientations (world geometry
     recomputed first). ``hist`` (pairs, 4): the tangential slip and the pair's last separating
@@ -1626,14 +1695,14 @@ def polyhedron_forces(pos, vel, omega, radius, inner, mass, inv_mass, fixed, ori
     if walls.shape[0] > 0:
         if n >= PARALLEL_PAIRS and F.shape[0] > 1:
             _walls_parallel(pos, vel, omega, radius, mass, fixed, nvert, nplanes, loops, counts, wv, walls, wprm,
-                            whist, dt, force, torque, wout, F, C, T, cap, ang, runs)
+                            whist, wstart, widx, dt, force, torque, wout, F, C, T, cap, ang, runs)
         else:
             for i in range(n):
                 if fixed[i]:
                     wout[i, 0] = wout[i, 1] = wout[i, 2] = 0.0
                     continue
-                _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist, dt,
-                          force, torque, wout, F[0], C[0], T[0], cap[0], ang[0], runs[0])
+                _wall_row(i, pos, vel, omega, radius, mass, nvert, nplanes, loops, counts, wv, walls, wprm, whist,
+                          wstart, widx, dt, force, torque, wout, F[0], C[0], T[0], cap[0], ang[0], runs[0])
         for i in range(n):
             wall_contacts += int(wout[i, 0])
             epot += wout[i, 1]
