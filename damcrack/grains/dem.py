@@ -332,7 +332,7 @@ def _advance_polyhedra(nsteps, dt, pos, vel, omega, angmom, orientation, moments
             nbr = new_nbr
             out = np.zeros((nbr.shape[0], hc.OUT_WIDTH))
             pos_ref[:, :] = pos
-            wstart, widx = hc.mesh_candidates(pos, radius, fixed, nplanes, walls, MESH_MARGIN * skin)
+            wstart, widx = hc.mesh_candidates(pos, radius, nplanes, walls, MESH_MARGIN * skin)
             stats[4] += 1
         hc.polyhedron_forces(pos, vpred, wpred, radius, inner, mass, inv_mass, fixed, orientation, bv, nvert, bplanes,
                              nplanes, loops, counts, wv, wn, wd, start, nbr, hist, box_len, periodic, prm, walls, wprm,
@@ -599,7 +599,7 @@ class DEM:
         """The triangles each polyhedron may reach before the next rebuild of the Verlet list (at
         the reference positions; :func:`~.polyhedron_contacts.mesh_candidates`)."""
         p = self.particles
-        self.wstart, self.widx = hc.mesh_candidates(self.pos_ref, p.radius, p.fixed, p.n_planes, self.wall_array,
+        self.wstart, self.widx = hc.mesh_candidates(self.pos_ref, p.radius, p.n_planes, self.wall_array,
                                                     MESH_MARGIN * self.skin)
 
     def _refresh_forces(self):

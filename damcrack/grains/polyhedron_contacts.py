@@ -1007,15 +1007,15 @@ def _triangle_plane(walls, w, q, nx, ny, nz):
 
 
 @njit(cache=True)
-def mesh_candidates(pos, radius, fixed, nplanes, walls, margin):
+def mesh_candidates(pos, radius, nplanes, walls, margin):
     """The triangle walls that may reach each free polyhedron while it stays within ``margin`` of
     ``pos`` (the Verlet list's reference positions, margin half its skin): those within
     (3 + 2 L) circumradii plus the margin of the grain's centroid, by the distance to the
     triangle itself (a grain's part in the triangle's solid lies within 2 r behind it and its
     foot within 2 r L of the triangle, :func:`triangle_overlap`), and, as a cheap first test,
     by the distance to the triangle's centroid less its corners' reach. CSR (start (N + 1),
-    triangles in index order); none for fixed grains and the spheres of a mixed set (which
-    take every wall). Rebuilt with the Verlet list, so a grain's step visits the triangles near
+    triangles in index order), fixed grains included (a caller may free them between rebuilds);
+    none for the spheres of a mixed set (which take every wall). Rebuilt with the Verlet list, so a grain's step visits the triangles near
     it, not the whole mesh (a slender triangle's centroid bound alone would keep it for every
     grain along it)."""
     n = pos.shape[0]
@@ -1044,7 +1044,7 @@ def mesh_candidates(pos, radius, fixed, nplanes, walls, margin):
         idx = np.empty(start[n] if sweep else 0, np.int64)
         for i in range(n):
             k = start[i]
-            if not (fixed[i] or nplanes[i] == 0):
+            if nplanes[i] > 0:
                 for t in range(m):
                     w = tri[t]
                     bound = reach[t] + (3.0 + 2.0 * walls[w, 13]) * radius[i] + margin
