@@ -244,6 +244,8 @@ class Geometry:
         walls = np.ascontiguousarray(packed_walls, float)
         rows = []
         for w in np.flatnonzero(walls[:, 0] == ct.TRIANGLE):  # a diagnostic, not the DEM's loop
+            if not _triangle_near(walls, int(w), float(c[0]), float(c[1]), float(c[2]), float(self.scale[i])):
+                continue
             r = triangle_overlap(walls, int(w), self.vertices, self.n_vertices, self.loops, self.counts,
                                  self.n_planes, i, float(c[0]), float(c[1]), float(c[2]), float(self.scale[i]),
                                  1e-12 * float(self.scale[i]), b.faces[0], b.counts[0], b.tags[0], b.cap[0],
@@ -1098,13 +1100,9 @@ def triangle_overlap(walls, w, wv, nvert, loops, counts, nplanes, i, cx, cy, cz,
     """Part of polyhedron i (centroid c, circumradius ``reach``) in the solid of triangle wall w:
     behind its plane and inside its three edge planes (:func:`_triangle_plane`), a clip by at
     most four planes. Returns (V, c (3), S_A (3), S_B (3)) as :func:`_measure`, V = 0 if none.
-    Skipped before clipping: a grain farther from the triangle's centroid than its corners'
-    reach plus (3 + 2 L) ``reach`` (L, packed column 13: the largest tan(fold / 2) of its
-    valley edges, whose bisectors lean out beyond the triangle), one wholly in front of or
-    behind its plane (a grain through a one-sided wall acts on nothing), or with no corner
-    behind it."""
-    if not _triangle_near(walls, w, cx, cy, cz, reach):
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    For a grain that :func:`_triangle_near` lets through (the caller tests it first: the walls'
+    loop inlined, for the many far triangles); skipped before clipping: a grain with no corner
+    behind the plane."""
     nx, ny, nz = _triangle_normal(walls, w)
     d0 = nx * walls[w, 1] + ny * walls[w, 2] + nz * walls[w, 3]
     behind = False
